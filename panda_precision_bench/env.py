@@ -1,0 +1,313 @@
+"""The goal-conditioned environment: the Panda, its end-effector controller and a task, composed.
+
+Follows gymnasium-robotics' ``GoalEnv`` conventions: ``Dict(observation, achieved_goal, desired_goal)``
+observations, ``compute_reward(achieved_goal, desired_goal, info)`` vectorised over leading axes, and
+``info["is_success"]``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium_robotics.core import GoalEnv
+
+from panda_precision_bench.controllers import DEFAULT_WORKSPACE, EndEffectorController, Workspace
+from panda_precision_bench.precision import PRECISION_PRESETS, Precision, resolve_thresholds, validate_threshold
+from panda_precision_bench.robot import HOME_ARM_QPOS, MAX_FINGER_OPENING, PandaRobot
+from panda_precision_bench.scene import build_scene
+from panda_precision_bench.tasks.base import Task
+
+#: A parallel gripper is symmetric under a half turn, so hand yaw targets stay within a quarter turn.
+MAX_HAND_YAW = math.pi / 2
+_MAX_GOAL_RESAMPLES = 1000
+_BAD_ACCELERATION = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def robot_observation_size(block_gripper: bool, ee_yaw_control: bool) -> int:
+    """TCP position and linear velocity, plus the finger opening and the hand yaw where they are controlled."""
+    return 6 + (0 if block_gripper else 1) + (1 if ee_yaw_control else 0)
+
+
+def action_size(block_gripper: bool, ee_yaw_control: bool) -> int:
+    """dx, dy, dz, then a finger dimension and a yaw dimension where they are controlled."""
+    return 3 + (0 if block_gripper else 1) + (1 if ee_yaw_control else 0)
+
+
+class PandaGoalEnv(GoalEnv):
+    """A Franka Panda solving a goal-conditioned task on a table, under end-effector control.
+
+    Args:
+        task: a registered env id (``"PandaPush-v0"``) or a :class:`Task` subclass.
+        distance_threshold: success radius in metres (every object position must lie within it).
+        rotation_threshold: success angle in radians, for tasks whose goal has an orientation.
+        precision: a preset name from :data:`PRECISION_PRESETS`; explicit thresholds override it.
+        reward_type: ``"sparse"`` (0 on success, -1 otherwise) or ``"dense"`` (minus the distance; for
+            orientation goals minus ``distance + angle * distance_threshold / rotation_threshold``).
+        block_gripper: hold the fingers closed and drop the finger action; task default if ``None``.
+        ee_yaw_control: add a hand-yaw action; task default if ``None``.
+        max_step_size: TCP displacement, in metres, of a full action (5 cm as in panda-gym and Fetch).
+        max_yaw_step: hand rotation, in radians, of a full yaw action.
+        n_substeps: physics steps per control step (20 x 2 ms = 25 Hz control).
+        physics_timestep: MuJoCo timestep in seconds.
+        terminate_on_success: end the episode at the first success. Off by default: HER relabels goals in
+            hindsight and assumes every episode runs to its time limit (panda-gym terminates on success).
+        workspace: box the TCP target is clipped to.
+        render_mode: ``"rgb_array"`` (offscreen) or ``"human"`` (MuJoCo viewer).
+        width, height, camera: image size and camera name for rendering.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
+
+    def __init__(
+        self,
+        task: str | type[Task],
+        *,
+        distance_threshold: float | None = None,
+        rotation_threshold: float | None = None,
+        precision: str | None = None,
+        reward_type: str = "sparse",
+        block_gripper: bool | None = None,
+        ee_yaw_control: bool | None = None,
+        max_step_size: float = 0.05,
+        max_yaw_step: float = 0.25,
+        n_substeps: int = 20,
+        physics_timestep: float = 0.002,
+        terminate_on_success: bool = False,
+        workspace: Workspace = DEFAULT_WORKSPACE,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera: str = "front",
+    ) -> None:
+        task_class, default_precision = _resolve_task(task)
+        if reward_type not in ("sparse", "dense"):
+            raise ValueError(f"reward_type must be 'sparse' or 'dense', got {reward_type!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        if not (isinstance(n_substeps, int) and n_substeps > 0):
+            raise ValueError(f"n_substeps must be a positive integer, got {n_substeps!r}")
+        self.max_step_size = validate_threshold("max_step_size", max_step_size)
+        self.max_yaw_step = validate_threshold("max_yaw_step", max_yaw_step)
+        physics_timestep = validate_threshold("physics_timestep", physics_timestep)
+
+        self.task = task_class()
+        self.goal_layout = self.task.goal_layout
+        self._check_rotation_applies(rotation_threshold)
+        thresholds = resolve_thresholds(default_precision, precision, distance_threshold, rotation_threshold)
+        self.distance_threshold, self.rotation_threshold = thresholds.distance, thresholds.rotation
+        self.reward_type = reward_type
+        self.block_gripper = task_class.block_gripper_default if block_gripper is None else bool(block_gripper)
+        self.ee_yaw_control = (
+            task_class.ee_yaw_control_default if ee_yaw_control is None else bool(ee_yaw_control)
+        )
+        self.n_substeps = n_substeps
+        self.terminate_on_success = bool(terminate_on_success)
+
+        self.model = build_scene(self.task, physics_timestep)
+        self.data = mujoco.MjData(self.model)
+        self._warning_counts = self.data.warning.number  # a live view, read after every step
+        self.robot = PandaRobot(self.model, self.data)
+        self.task.bind(self.model, self.data)
+        self.controller = EndEffectorController(physics_timestep * n_substeps, workspace)
+
+        self._finger_index = None if self.block_gripper else 3
+        self._yaw_index = None if not self.ee_yaw_control else 3 + (0 if self.block_gripper else 1)
+        n_action = action_size(self.block_gripper, self.ee_yaw_control)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
+        self._observation: dict[str, np.ndarray] | None = None
+        self._reset_physics(np.random.default_rng(0))
+        sample = self._get_obs()
+        goal_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.goal_layout.size,), dtype=np.float32)
+        self.observation_space = gym.spaces.Dict(
+            {
+                "observation": gym.spaces.Box(-np.inf, np.inf, shape=sample["observation"].shape, dtype=np.float32),
+                "achieved_goal": goal_space,
+                "desired_goal": goal_space,
+            }
+        )
+
+        self.render_mode = render_mode
+        self._renderer = None
+        self._render_size = (width, height)
+        self._camera = camera
+
+    # -- thresholds ---------------------------------------------------------------------------------------
+    def set_thresholds(
+        self, distance_threshold: float | None = None, rotation_threshold: float | None = None
+    ) -> None:
+        """Change the success thresholds of this env (for example to evaluate a policy at several precisions).
+
+        Args:
+            distance_threshold: new distance threshold in metres, ``None`` keeps the current one.
+            rotation_threshold: new rotation threshold in radians, ``None`` keeps the current one; only for
+                tasks whose goal has an orientation.
+        """
+        self._check_rotation_applies(rotation_threshold)
+        if distance_threshold is not None:
+            self.distance_threshold = validate_threshold("distance_threshold", distance_threshold)
+        if rotation_threshold is not None:
+            self.rotation_threshold = validate_threshold("rotation_threshold", rotation_threshold)
+
+    def _check_rotation_applies(self, rotation_threshold: float | None) -> None:
+        if rotation_threshold is not None and not self.goal_layout.has_orientation:
+            raise ValueError(
+                f"{type(self.task).__name__} has no orientation goal: rotation_threshold does not apply"
+            )
+
+    @property
+    def precision(self) -> Precision:
+        return Precision(distance=self.distance_threshold, rotation=self.rotation_threshold)
+
+    # -- goal env API -----------------------------------------------------------------------------------
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
+        """Reward for any leading batch shape of goals; ``info`` is not used."""
+        achieved_goal, desired_goal = np.asarray(achieved_goal), np.asarray(desired_goal)
+        if self.reward_type == "sparse":
+            success = self.goal_layout.is_success(
+                achieved_goal, desired_goal, self.distance_threshold, self.rotation_threshold
+            )
+            return success.astype(np.float32) - 1.0
+        distance = self.goal_layout.position_distance(achieved_goal, desired_goal)
+        angle = self.goal_layout.rotation_angle(achieved_goal, desired_goal)
+        if angle is not None:
+            distance = distance + angle * (self.distance_threshold / self.rotation_threshold)
+        return (-distance).astype(np.float32)
+
+    def compute_terminated(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
+        if not self.terminate_on_success:
+            return np.zeros(np.shape(achieved_goal)[:-1], dtype=bool)
+        return self.goal_layout.is_success(
+            achieved_goal, desired_goal, self.distance_threshold, self.rotation_threshold
+        )
+
+    def compute_truncated(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
+        """Time limits are applied by gymnasium's ``TimeLimit`` wrapper (``max_episode_steps``)."""
+        return np.zeros(np.shape(achieved_goal)[:-1], dtype=bool)
+
+    # -- episode ---------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed, options=options)
+        self._reset_physics(self.np_random)
+        observation = self._get_obs()
+        if self.render_mode == "human":
+            self.render()
+        return observation, self._info(observation)
+
+    def _reset_physics(self, rng: np.random.Generator) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        opening = 0.0 if self.block_gripper else MAX_FINGER_OPENING
+        self.robot.reset(HOME_ARM_QPOS, opening)
+        self.controller.reset(HOME_ARM_QPOS)
+        self.task.reset_objects(rng)
+        mujoco.mj_forward(self.model, self.data)
+        achieved = self.task.achieved_goal()
+        for _ in range(_MAX_GOAL_RESAMPLES):
+            goal = self.task.sample_goal(rng)
+            if not self.goal_layout.is_success(achieved, goal, self.distance_threshold, self.rotation_threshold):
+                break
+        else:
+            raise RuntimeError(f"{type(self.task).__name__}: every sampled goal is already achieved at reset")
+        self.task.goal = goal
+        self.task.show_goal(self.data)
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, action: np.ndarray):
+        action = self._check_action(action)
+        robot = self.robot
+        target_position = robot.tcp_position + action[:3] * self.max_step_size
+        target_yaw = 0.0
+        if self._yaw_index is not None:
+            target_yaw = np.clip(
+                robot.tcp_yaw + action[self._yaw_index] * self.max_yaw_step, -MAX_HAND_YAW, MAX_HAND_YAW
+            )
+        opening = 0.0
+        if self._finger_index is not None:
+            opening = np.clip(
+                robot.finger_opening + action[self._finger_index] * MAX_FINGER_OPENING, 0.0, MAX_FINGER_OPENING
+            )
+        arm_targets = self.controller.compute(target_position, target_yaw, robot.arm_qpos)
+        robot.command(arm_targets, opening)
+        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+
+        if self._physics_failed():
+            info = self._info(self._observation)
+            info["physics_error"] = True
+            return self._observation, float(self.compute_reward(
+                self._observation["achieved_goal"], self._observation["desired_goal"], None)), False, True, info
+        observation = self._get_obs()
+        info = self._info(observation)
+        reward = float(self.compute_reward(observation["achieved_goal"], observation["desired_goal"], info))
+        terminated = self.terminate_on_success and info["is_success"]
+        if self.render_mode == "human":
+            self.render()
+        return observation, reward, terminated, False, info
+
+    def _physics_failed(self) -> bool:
+        # MuJoCo resets the state itself after a divergence (bad acceleration) and counts a warning.
+        return bool(self._warning_counts[_BAD_ACCELERATION] > 0 or not np.isfinite(self.data.qpos).all())
+
+    def _check_action(self, action: np.ndarray) -> np.ndarray:
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+        if not np.isfinite(action).all():
+            raise ValueError(f"action must be finite, got {action}")
+        return np.clip(action, -1.0, 1.0)
+
+    def _get_obs(self) -> dict[str, np.ndarray]:
+        robot = self.robot
+        parts = [robot.tcp_position, robot.tcp_linear_velocity]
+        if not self.block_gripper:
+            parts.append([robot.finger_opening])
+        if self.ee_yaw_control:
+            parts.append([robot.tcp_yaw])
+        parts.append(self.task.observation())
+        self._observation = {
+            "observation": np.concatenate(parts, dtype=np.float32),
+            "achieved_goal": np.asarray(self.task.achieved_goal(), dtype=np.float32),
+            "desired_goal": np.asarray(self.task.goal, dtype=np.float32),
+        }
+        return self._observation
+
+    def _info(self, observation: dict[str, np.ndarray]) -> dict[str, Any]:
+        achieved, desired = observation["achieved_goal"], observation["desired_goal"]
+        distance = self.goal_layout.position_distance(achieved, desired)
+        angle = self.goal_layout.rotation_angle(achieved, desired)
+        success = self.goal_layout.within(distance, angle, self.distance_threshold, self.rotation_threshold)
+        info: dict[str, Any] = {"is_success": bool(success), "distance": float(distance)}
+        if angle is not None:
+            info["angle"] = float(angle)
+        return info
+
+    # -- rendering -------------------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            width, height = self._render_size
+            self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
+            self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
+            self._renderer = MujocoRenderer(self.model, self.data, width=width, height=height,
+                                            camera_name=self._camera)
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _resolve_task(task: str | type[Task]) -> tuple[type[Task], Precision]:
+    if isinstance(task, type) and issubclass(task, Task):
+        return task, PRECISION_PRESETS["standard"]
+    from panda_precision_bench.registry import get_spec
+
+    spec = get_spec(task)
+    return spec.task_class, spec.default_precision

@@ -1,0 +1,76 @@
+"""Goal geometry: how achieved and desired goals are compared, vectorised over any leading batch axes.
+
+A goal is a flat vector: ``n_positions`` 3-d positions (one per object), optionally followed by one unit
+quaternion ``(w, x, y, z)``. Success needs *every* position within the distance threshold and, where there is
+an orientation, the rotation angle between achieved and desired orientation within the rotation threshold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Geodesic angle (radians, in [0, pi]) between the rotations of unit quaternions, over the last axis.
+
+    Sign-safe: ``q`` and ``-q`` are the same rotation and give angle 0.
+    """
+    dot = np.abs(np.sum(q1 * q2, axis=-1))
+    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+
+
+def canonical_quaternion(quaternion: np.ndarray) -> np.ndarray:
+    """The same unit quaternion with ``w >= 0``, so that each rotation is observed with one sign."""
+    quaternion = np.asarray(quaternion, dtype=float)
+    return np.where(quaternion[..., :1] < 0, -quaternion, quaternion)
+
+
+@dataclass(frozen=True)
+class GoalLayout:
+    """Shape of a task's goal vector and the distances that decide success."""
+
+    n_positions: int = 1
+    has_orientation: bool = False
+
+    @property
+    def size(self) -> int:
+        return 3 * self.n_positions + (4 if self.has_orientation else 0)
+
+    def position_distance(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
+        """Largest Euclidean distance over the goal's positions (each object must be within threshold)."""
+        n = 3 * self.n_positions
+        shape = achieved.shape[:-1] + (self.n_positions, 3)
+        difference = (achieved[..., :n] - desired[..., :n]).reshape(shape)
+        return np.linalg.norm(difference, axis=-1).max(axis=-1)
+
+    def rotation_angle(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray | None:
+        """Geodesic angle between achieved and desired orientation, ``None`` for position-only goals."""
+        if not self.has_orientation:
+            return None
+        return quaternion_angle(achieved[..., -4:], desired[..., -4:])
+
+    def is_success(
+        self,
+        achieved: np.ndarray,
+        desired: np.ndarray,
+        distance_threshold: float,
+        rotation_threshold: float | None,
+    ) -> np.ndarray:
+        """Boolean success over the leading axes."""
+        distance = self.position_distance(achieved, desired)
+        return self.within(distance, self.rotation_angle(achieved, desired), distance_threshold, rotation_threshold)
+
+    @staticmethod
+    def within(
+        distance: np.ndarray,
+        angle: np.ndarray | None,
+        distance_threshold: float,
+        rotation_threshold: float | None,
+    ) -> np.ndarray:
+        """Success from precomputed distance and angle (``None`` for position-only goals)."""
+        success = distance <= distance_threshold
+        if angle is not None:
+            success = success & (angle <= rotation_threshold)
+        return success

@@ -1,0 +1,223 @@
+"""The Franka Panda: its MuJoCo model, built from example-robot-data's URDF, and access to its state.
+
+The URDF gives kinematics, inertias, joint ranges and effort/velocity limits. Everything MuJoCo needs beyond
+that is added here, in one place, with the reason for each value:
+
+* position actuators on the seven arm joints, with gains close to the stiffness of Franka's joint impedance
+  controller and force limits equal to the URDF efforts (87 N m for joints 1-4, 12 N m for joints 5-7);
+* gravity compensation on every robot body (``gravcomp=1``), so that a still arm holds its pose to well
+  under a millimetre instead of sagging under the position servo;
+* joint armature and damping, which keep the 2 ms explicit-contact simulation stable;
+* one position actuator driving both fingers, coupled by the URDF ``mimic`` (compiled to an equality), with
+  a 70 N force limit (the Franka Hand's continuous grasp force) and high-friction fingertip pads;
+* a ``tcp`` site between the fingertips (the URDF's ``panda_hand_tcp`` frame, 10.34 cm below the hand).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from functools import cache
+
+import mujoco
+import numpy as np
+
+from panda_precision_bench.assets import panda_description_dir
+
+#: Prefix of the robot's element names inside a scene (the robot-only IK model has none).
+ROBOT_PREFIX = "robot/"
+ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
+FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
+TCP_SITE = "tcp"
+HAND_BODY = "panda_hand"
+FINGER_ACTUATOR = "fingers"
+
+#: Where the robot base stands, in the table frame (as in panda-gym, so that goal ranges compare).
+ROBOT_BASE_POSITION = (-0.6, 0.0, 0.0)
+#: Arm configuration at reset: the hand points down with the fingers closing along the world y axis.
+HOME_ARM_QPOS = np.array([0.0, 0.25, 0.0, -2.2, 0.0, 2.45, np.pi / 4])
+#: Largest distance between the fingertips (each finger travels 4 cm).
+MAX_FINGER_OPENING = 0.08
+
+# Position-servo stiffness (N m / rad) and damping (N m s / rad) of the arm actuators.
+ARM_KP = np.array([4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0])
+ARM_KV = np.array([450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 200.0])
+ARM_ARMATURE = 0.1
+ARM_DAMPING = 1.0
+# Finger servo: 2000 N/m drives a finger across its 4 cm travel in about 0.1 s; 70 N caps the squeeze.
+FINGER_KP = 2000.0
+FINGER_KV = 60.0
+FINGER_FORCE_LIMIT = 70.0
+# Fingertip pads: rubber on plastic, with torsional friction so that a grasped cube does not spin.
+FINGER_PAD_FRICTION = (1.5, 0.02, 0.0002)
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Joint limits read from the URDF (MuJoCo keeps ranges and forces but drops velocities)."""
+
+    velocity: dict[str, float]
+
+
+def _urdf_text_and_limits() -> tuple[str, JointLimits]:
+    """The URDF, rewritten for MuJoCo's importer, and the joint velocity limits it states.
+
+    Visual ``.dae`` meshes are removed (MuJoCo cannot read Collada): the STL collision meshes are rendered.
+    """
+    root_dir = panda_description_dir()
+    tree = ET.parse(root_dir / "urdf" / "panda.urdf")
+    robot = tree.getroot()
+    for link in robot.iter("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
+    for mesh in robot.iter("mesh"):
+        mesh.set("filename", mesh.get("filename").rsplit("/", 1)[-1])
+    velocity = {
+        joint.get("name"): float(joint.find("limit").get("velocity"))
+        for joint in robot.iter("joint")
+        if joint.find("limit") is not None
+    }
+    mujoco_ext = ET.SubElement(robot, "mujoco")
+    ET.SubElement(
+        mujoco_ext,
+        "compiler",
+        meshdir=str(root_dir / "meshes" / "collision"),
+        fusestatic="false",
+        discardvisual="false",
+        balanceinertia="true",
+    )
+    return ET.tostring(robot, encoding="unicode"), JointLimits(velocity=velocity)
+
+
+@cache
+def _urdf_cached() -> tuple[str, JointLimits]:
+    return _urdf_text_and_limits()
+
+
+def joint_velocity_limits() -> dict[str, float]:
+    """Velocity limit (rad/s) of each arm joint, from the URDF."""
+    velocity = _urdf_cached()[1].velocity
+    return {name: velocity[name] for name in ARM_JOINTS}
+
+
+def build_panda_spec() -> mujoco.MjSpec:
+    """A fresh ``MjSpec`` of the Panda with actuators, gravity compensation, TCP site and contact settings.
+
+    Robot geoms use ``contype=1, conaffinity=0``: they collide with the world and the objects (which have
+    ``conaffinity=1``) but not with each other, which saves most of the collision checks.
+    """
+    spec = mujoco.MjSpec.from_string(_urdf_cached()[0])
+    for body in spec.bodies:
+        if body.name.startswith("panda_"):
+            body.gravcomp = 1.0
+        for geom in body.geoms:
+            geom.contype, geom.conaffinity = 1, 0
+            geom.rgba = [0.95, 0.95, 0.95, 1.0] if "finger" not in body.name else [0.25, 0.25, 0.25, 1.0]
+            geom.group = 1
+    for name in ("panda_leftfinger", "panda_rightfinger"):
+        for geom in spec.body(name).geoms:
+            geom.friction = FINGER_PAD_FRICTION
+            geom.condim = 4
+            geom.priority = 1  # the pad's friction wins over the object's
+    for index, name in enumerate(ARM_JOINTS):
+        joint = spec.joint(name)
+        joint.armature = ARM_ARMATURE
+        joint.damping = [ARM_DAMPING, 0.0, 0.0]
+        actuator = spec.add_actuator(name=f"actuator{index + 1}", target=name)
+        actuator.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        actuator.set_to_position(kp=ARM_KP[index], kv=ARM_KV[index])
+        actuator.ctrlrange = joint.range
+        actuator.forcerange = joint.actfrcrange
+        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    for name in FINGER_JOINTS:
+        spec.joint(name).armature = 0.01
+    fingers = spec.add_actuator(name=FINGER_ACTUATOR, target=FINGER_JOINTS[0])
+    fingers.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    fingers.set_to_position(kp=FINGER_KP, kv=FINGER_KV)
+    fingers.ctrlrange = [0.0, MAX_FINGER_OPENING / 2]
+    fingers.forcerange = [-FINGER_FORCE_LIMIT, FINGER_FORCE_LIMIT]
+    fingers.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    fingers.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    spec.body("panda_hand_tcp").add_site(name=TCP_SITE, size=[0.005, 0, 0], rgba=[1, 0, 0, 0.0], group=3)
+    return spec
+
+
+@cache
+def build_ik_model() -> mujoco.MjModel:
+    """The arm alone, for inverse kinematics: no objects and no fingers (the TCP hangs off the hand), which
+    keeps the IK problem to the seven arm joints. The base stands where it stands in the scenes, so that
+    IK targets are world positions."""
+    spec = build_panda_spec()
+    spec.body("panda_link0").pos = ROBOT_BASE_POSITION
+    for name in ("panda_leftfinger", "panda_rightfinger"):
+        spec.delete(spec.body(name))
+    return spec.compile()
+
+
+class PandaRobot:
+    """Reads and commands the Panda inside a compiled scene.
+
+    Args:
+        model: the compiled scene containing the Panda.
+        data: its data.
+        prefix: prefix of the robot's names in ``model`` (see :func:`panda_precision_bench.scene.build_scene`).
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, prefix: str = ROBOT_PREFIX) -> None:
+        self.model, self.data = model, data
+        arm_ids = [model.joint(prefix + name).id for name in ARM_JOINTS]
+        finger_ids = [model.joint(prefix + name).id for name in FINGER_JOINTS]
+        self.arm_qpos_adr = model.jnt_qposadr[arm_ids].copy()
+        self.arm_dof_adr = model.jnt_dofadr[arm_ids].copy()
+        self.finger_qpos_adr = model.jnt_qposadr[finger_ids].copy()
+        self.finger_dof_adr = model.jnt_dofadr[finger_ids].copy()
+        self.arm_actuators = np.array([model.actuator(f"{prefix}actuator{i + 1}").id for i in range(7)])
+        self.finger_actuator = model.actuator(prefix + FINGER_ACTUATOR).id
+        self.tcp_site = model.site(prefix + TCP_SITE).id
+        self._velocity_buffer = np.zeros(6)
+
+    def reset(self, arm_qpos: np.ndarray = HOME_ARM_QPOS, finger_opening: float = MAX_FINGER_OPENING) -> None:
+        """Put the robot at rest at ``arm_qpos`` with the fingers ``finger_opening`` apart."""
+        self.data.qpos[self.arm_qpos_adr] = arm_qpos
+        self.data.qpos[self.finger_qpos_adr] = finger_opening / 2
+        self.data.qvel[self.arm_dof_adr] = 0.0
+        self.data.qvel[self.finger_dof_adr] = 0.0
+        self.command(arm_qpos, finger_opening)
+
+    def command(self, arm_qpos: np.ndarray, finger_opening: float) -> None:
+        """Set the joint position targets of the arm servos and the finger opening target (metres)."""
+        self.data.ctrl[self.arm_actuators] = arm_qpos
+        self.data.ctrl[self.finger_actuator] = finger_opening / 2
+
+    @property
+    def arm_qpos(self) -> np.ndarray:
+        return self.data.qpos[self.arm_qpos_adr]
+
+    @property
+    def finger_opening(self) -> float:
+        """Distance between the fingertips, in metres."""
+        return float(self.data.qpos[self.finger_qpos_adr].sum())
+
+    @property
+    def tcp_position(self) -> np.ndarray:
+        return self.data.site_xpos[self.tcp_site]
+
+    @property
+    def tcp_rotation(self) -> np.ndarray:
+        return self.data.site_xmat[self.tcp_site].reshape(3, 3)
+
+    @property
+    def tcp_yaw(self) -> float:
+        """Rotation of the downward-pointing hand about the vertical; zero (TCP x axis along world x, fingers
+        closing along world y) at :data:`HOME_ARM_QPOS`."""
+        rotation = self.tcp_rotation
+        return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+
+    @property
+    def tcp_linear_velocity(self) -> np.ndarray:
+        """World-frame linear velocity of the TCP."""
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.tcp_site, self._velocity_buffer, 0
+        )
+        return self._velocity_buffer[3:]

@@ -1,0 +1,76 @@
+"""Scene pieces shared by the tasks: free rigid objects and transparent goal markers."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from panda_precision_bench.goals import canonical_quaternion
+
+#: Size of the state of one object in the observation: position, quaternion, linear and angular velocity.
+OBJECT_STATE_SIZE = 13
+CUBE_HALF_SIZE = 0.02
+# Plastic on wood-like table; the fingertip pads have their own, higher friction (see robot.py).
+OBJECT_FRICTION = (0.8, 0.005, 0.0001)
+
+
+def add_free_box(
+    spec: mujoco.MjSpec,
+    name: str,
+    half_size: float = CUBE_HALF_SIZE,
+    rgba: tuple[float, float, float, float] = (0.1, 0.35, 0.9, 1.0),
+    mass: float = 0.1,
+) -> mujoco.MjsBody:
+    """A free cube ``name`` (geom ``name``), 100 g by default."""
+    body = spec.worldbody.add_body(name=name, pos=[0.0, 0.0, half_size])
+    body.add_freejoint(name=f"{name}_joint")
+    body.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[half_size] * 3,
+        rgba=list(rgba),
+        mass=mass,
+        friction=list(OBJECT_FRICTION),
+        condim=4,
+    )
+    return body
+
+
+def add_goal_marker(spec: mujoco.MjSpec, name: str, geom_type: mujoco.mjtGeom, size: list[float],
+                    rgba: tuple[float, float, float, float]) -> mujoco.MjsBody:
+    """A mocap body that shows a goal as a transparent ghost; it never collides."""
+    body = spec.worldbody.add_body(name=name, mocap=True)
+    body.add_geom(type=geom_type, size=size, rgba=list(rgba), contype=0, conaffinity=0, group=2)
+    return body
+
+
+class FreeBody:
+    """State access to a body with a free joint in a compiled model."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, name: str) -> None:
+        self.data = data
+        self.body_id = model.body(name).id
+        joint = model.joint(f"{name}_joint")
+        self._qpos = slice(int(joint.qposadr[0]), int(joint.qposadr[0]) + 7)
+        self._qvel = slice(int(joint.dofadr[0]), int(joint.dofadr[0]) + 6)
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.data.qpos[self._qpos][:3]
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """Orientation ``(w, x, y, z)`` with ``w >= 0``."""
+        return canonical_quaternion(self.data.qpos[self._qpos][3:])
+
+    def set_pose(self, position: np.ndarray, quaternion: np.ndarray = (1.0, 0.0, 0.0, 0.0)) -> None:
+        """Place the body at rest."""
+        self.data.qpos[self._qpos] = np.concatenate([position, quaternion])
+        self.data.qvel[self._qvel] = 0.0
+
+    def state(self) -> np.ndarray:
+        """Position, quaternion, world linear velocity and world angular velocity (13 values)."""
+        qvel = self.data.qvel[self._qvel]
+        rotation = self.data.xmat[self.body_id].reshape(3, 3)
+        # A free joint's angular velocity is expressed in the body frame; report it in the world frame.
+        return np.concatenate([self.position, self.quaternion, qvel[:3], rotation @ qvel[3:]])

@@ -1,0 +1,43 @@
+"""PandaPush: push a 4 cm cube to a goal on the table with the gripper closed."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from panda_precision_bench.tasks.base import Task
+from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, FreeBody, add_free_box, add_goal_marker
+
+#: Half side of the square, centred on the table, where cube and goal are sampled.
+SAMPLE_HALF_RANGE = 0.15
+
+
+class PushTask(Task):
+    """Cube and goal uniform in +-15 cm around the table centre, on the table; goal = cube position."""
+
+    def build_scene(self, spec: mujoco.MjSpec) -> None:
+        add_free_box(spec, "cube")
+        add_goal_marker(spec, "goal", mujoco.mjtGeom.mjGEOM_BOX, [CUBE_HALF_SIZE] * 3, (0.1, 0.35, 0.9, 0.3))
+
+    def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.cube = FreeBody(model, data, "cube")
+        self._marker = int(model.body("goal").mocapid[0])
+
+    def _table_point(self, rng: np.random.Generator) -> np.ndarray:
+        xy = rng.uniform(-SAMPLE_HALF_RANGE, SAMPLE_HALF_RANGE, size=2)
+        return np.array([xy[0], xy[1], CUBE_HALF_SIZE])
+
+    def reset_objects(self, rng: np.random.Generator) -> None:
+        self.cube.set_pose(self._table_point(rng))
+
+    def sample_goal(self, rng: np.random.Generator) -> np.ndarray:
+        return self._table_point(rng)
+
+    def achieved_goal(self) -> np.ndarray:
+        return self.cube.position.copy()
+
+    def observation(self) -> np.ndarray:
+        return self.cube.state()
+
+    def show_goal(self, data: mujoco.MjData) -> None:
+        data.mocap_pos[self._marker] = self.goal
