@@ -7,24 +7,40 @@ observations, ``compute_reward(achieved_goal, desired_goal, info)`` vectorised o
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
-from gymnasium_robotics.core import GoalEnv
+
+# gymnasium-robotics prints a notice about its Adroit envs to stderr on import; it does not concern us.
+with contextlib.redirect_stderr(io.StringIO()):
+    from gymnasium_robotics.core import GoalEnv
 
 from panda_precision_bench.controllers import DEFAULT_WORKSPACE, EndEffectorController, Workspace
-from panda_precision_bench.precision import PRECISION_PRESETS, Precision, resolve_thresholds, validate_threshold
+from panda_precision_bench.precision import (
+    PRECISION_PRESETS,
+    Precision,
+    resolve_thresholds,
+    validate_threshold,
+)
 from panda_precision_bench.robot import HOME_ARM_QPOS, MAX_FINGER_OPENING, PandaRobot
 from panda_precision_bench.scene import build_scene
 from panda_precision_bench.tasks.base import Task
 
 #: A parallel gripper is symmetric under a half turn, so hand yaw targets stay within a quarter turn.
 MAX_HAND_YAW = math.pi / 2
+#: Bound of every observation entry (metres, m/s, rad/s); far beyond anything a stable simulation reaches,
+#: observations are clipped to it so that they always lie in the observation space.
+OBSERVATION_BOUND = 100.0
 _MAX_GOAL_RESAMPLES = 1000
-_BAD_ACCELERATION = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_INSTABILITY_WARNINGS = [
+    int(warning)
+    for warning in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+]
 
 
 def robot_observation_size(block_gripper: bool, ee_yaw_control: bool) -> int:
@@ -101,15 +117,12 @@ class PandaGoalEnv(GoalEnv):
         self.distance_threshold, self.rotation_threshold = thresholds.distance, thresholds.rotation
         self.reward_type = reward_type
         self.block_gripper = task_class.block_gripper_default if block_gripper is None else bool(block_gripper)
-        self.ee_yaw_control = (
-            task_class.ee_yaw_control_default if ee_yaw_control is None else bool(ee_yaw_control)
-        )
+        self.ee_yaw_control = task_class.ee_yaw_control_default if ee_yaw_control is None else bool(ee_yaw_control)
         self.n_substeps = n_substeps
         self.terminate_on_success = bool(terminate_on_success)
 
         self.model = build_scene(self.task, physics_timestep)
         self.data = mujoco.MjData(self.model)
-        self._warning_counts = self.data.warning.number  # a live view, read after every step
         self.robot = PandaRobot(self.model, self.data)
         self.task.bind(self.model, self.data)
         self.controller = EndEffectorController(physics_timestep * n_substeps, workspace)
@@ -121,10 +134,12 @@ class PandaGoalEnv(GoalEnv):
         self._observation: dict[str, np.ndarray] | None = None
         self._reset_physics(np.random.default_rng(0))
         sample = self._get_obs()
-        goal_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.goal_layout.size,), dtype=np.float32)
+        goal_space = gym.spaces.Box(-OBSERVATION_BOUND, OBSERVATION_BOUND, (self.goal_layout.size,), np.float32)
         self.observation_space = gym.spaces.Dict(
             {
-                "observation": gym.spaces.Box(-np.inf, np.inf, shape=sample["observation"].shape, dtype=np.float32),
+                "observation": gym.spaces.Box(
+                    -OBSERVATION_BOUND, OBSERVATION_BOUND, sample["observation"].shape, np.float32
+                ),
                 "achieved_goal": goal_space,
                 "desired_goal": goal_space,
             }
@@ -198,6 +213,7 @@ class PandaGoalEnv(GoalEnv):
         return observation, self._info(observation)
 
     def _reset_physics(self, rng: np.random.Generator) -> None:
+        self._physics_error = False
         mujoco.mj_resetData(self.model, self.data)
         opening = 0.0 if self.block_gripper else MAX_FINGER_OPENING
         self.robot.reset(HOME_ARM_QPOS, opening)
@@ -212,10 +228,12 @@ class PandaGoalEnv(GoalEnv):
         else:
             raise RuntimeError(f"{type(self.task).__name__}: every sampled goal is already achieved at reset")
         self.task.goal = goal
-        self.task.show_goal(self.data)
+        self.task.show_goal()
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, action: np.ndarray):
+        if self._physics_error:
+            raise RuntimeError("the simulation diverged in the last step (info['physics_error']); call reset()")
         action = self._check_action(action)
         robot = self.robot
         target_position = robot.tcp_position + action[:3] * self.max_step_size
@@ -234,10 +252,20 @@ class PandaGoalEnv(GoalEnv):
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
 
         if self._physics_failed():
+            self._physics_error = True
             info = self._info(self._observation)
             info["physics_error"] = True
-            return self._observation, float(self.compute_reward(
-                self._observation["achieved_goal"], self._observation["desired_goal"], None)), False, True, info
+            return (
+                self._observation,
+                float(
+                    self.compute_reward(
+                        self._observation["achieved_goal"], self._observation["desired_goal"], None
+                    )
+                ),
+                False,
+                True,
+                info,
+            )
         observation = self._get_obs()
         info = self._info(observation)
         reward = float(self.compute_reward(observation["achieved_goal"], observation["desired_goal"], info))
@@ -247,8 +275,8 @@ class PandaGoalEnv(GoalEnv):
         return observation, reward, terminated, False, info
 
     def _physics_failed(self) -> bool:
-        # MuJoCo resets the state itself after a divergence (bad acceleration) and counts a warning.
-        return bool(self._warning_counts[_BAD_ACCELERATION] > 0 or not np.isfinite(self.data.qpos).all())
+        # After a divergence MuJoCo resets the state itself and counts an instability warning.
+        return bool(self.data.warning.number[_INSTABILITY_WARNINGS].any() or not np.isfinite(self.data.qpos).all())
 
     def _check_action(self, action: np.ndarray) -> np.ndarray:
         action = np.asarray(action, dtype=np.float64)
@@ -267,7 +295,7 @@ class PandaGoalEnv(GoalEnv):
             parts.append([robot.tcp_yaw])
         parts.append(self.task.observation())
         self._observation = {
-            "observation": np.concatenate(parts, dtype=np.float32),
+            "observation": np.clip(np.concatenate(parts, dtype=np.float32), -OBSERVATION_BOUND, OBSERVATION_BOUND),
             "achieved_goal": np.asarray(self.task.achieved_goal(), dtype=np.float32),
             "desired_goal": np.asarray(self.task.goal, dtype=np.float32),
         }
@@ -294,9 +322,16 @@ class PandaGoalEnv(GoalEnv):
             width, height = self._render_size
             self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
             self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
-            self._renderer = MujocoRenderer(self.model, self.data, width=width, height=height,
-                                            camera_name=self._camera)
+            self._renderer = MujocoRenderer(
+                self.model, self.data, width=width, height=height, camera_name=self._camera
+            )
         return self._renderer.render(self.render_mode)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # An OpenGL context cannot travel; a copy renders with a context of its own.
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
 
     def close(self) -> None:
         if self._renderer is not None:

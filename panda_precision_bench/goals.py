@@ -60,7 +60,9 @@ class GoalLayout:
     ) -> np.ndarray:
         """Boolean success over the leading axes."""
         distance = self.position_distance(achieved, desired)
-        return self.within(distance, self.rotation_angle(achieved, desired), distance_threshold, rotation_threshold)
+        return self.within(
+            distance, self.rotation_angle(achieved, desired), distance_threshold, rotation_threshold
+        )
 
     @staticmethod
     def within(

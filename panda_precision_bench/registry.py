@@ -51,7 +51,9 @@ class TaskSpec:
 
     @property
     def obs_dim(self) -> int:
-        robot = robot_observation_size(self.task_class.block_gripper_default, self.task_class.ee_yaw_control_default)
+        robot = robot_observation_size(
+            self.task_class.block_gripper_default, self.task_class.ee_yaw_control_default
+        )
         return robot + self.n_objects * OBJECT_STATE_SIZE
 
 

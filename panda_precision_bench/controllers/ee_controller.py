@@ -63,8 +63,9 @@ class EndEffectorController:
         control_dt: control period in seconds; the IK velocity is integrated over it.
         workspace: box the TCP target is clipped to.
         max_lead: largest difference, per joint in radians, kept between the commanded and the measured arm
-            configuration. 0.1 rad lets the servo lead the arm through free motion at full speed (5 cm per
-            40 ms step) while capping the force with which a blocked arm presses.
+            configuration before each IK step (after it, the command leads by at most one more step of
+            joint velocity). Free motion at full speed (5 cm per 40 ms step) lags by up to 0.17 rad, so
+            0.2 rad never slows it, while a blocked arm's command cannot run away.
         solver: QP solver name for qpsolvers; daqp is the fastest measured here.
     """
 
@@ -72,7 +73,7 @@ class EndEffectorController:
         self,
         control_dt: float,
         workspace: Workspace = DEFAULT_WORKSPACE,
-        max_lead: float = 0.1,
+        max_lead: float = 0.2,
         solver: str = "daqp",
     ) -> None:
         if not control_dt > 0:

@@ -36,10 +36,20 @@ def add_free_box(
     return body
 
 
-def add_goal_marker(spec: mujoco.MjSpec, name: str, geom_type: mujoco.mjtGeom, size: list[float],
-                    rgba: tuple[float, float, float, float]) -> mujoco.MjsBody:
-    """A mocap body that shows a goal as a transparent ghost; it never collides."""
-    body = spec.worldbody.add_body(name=name, mocap=True)
+def goal_marker_name(index: int) -> str:
+    """Name of the marker body of the ``index``-th goal position."""
+    return f"goal_{index}"
+
+
+def add_goal_marker(
+    spec: mujoco.MjSpec,
+    index: int,
+    geom_type: mujoco.mjtGeom,
+    size: list[float],
+    rgba: tuple[float, float, float, float],
+) -> mujoco.MjsBody:
+    """A mocap body that shows the ``index``-th goal position as a transparent ghost; it never collides."""
+    body = spec.worldbody.add_body(name=goal_marker_name(index), mocap=True)
     body.add_geom(type=geom_type, size=size, rgba=list(rgba), contype=0, conaffinity=0, group=2)
     return body
 

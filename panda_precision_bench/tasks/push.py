@@ -17,11 +17,10 @@ class PushTask(Task):
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_free_box(spec, "cube")
-        add_goal_marker(spec, "goal", mujoco.mjtGeom.mjGEOM_BOX, [CUBE_HALF_SIZE] * 3, (0.1, 0.35, 0.9, 0.3))
+        add_goal_marker(spec, 0, mujoco.mjtGeom.mjGEOM_BOX, [CUBE_HALF_SIZE] * 3, (0.1, 0.35, 0.9, 0.3))
 
-    def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    def bind_objects(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self.cube = FreeBody(model, data, "cube")
-        self._marker = int(model.body("goal").mocapid[0])
 
     def _table_point(self, rng: np.random.Generator) -> np.ndarray:
         xy = rng.uniform(-SAMPLE_HALF_RANGE, SAMPLE_HALF_RANGE, size=2)
@@ -38,6 +37,3 @@ class PushTask(Task):
 
     def observation(self) -> np.ndarray:
         return self.cube.state()
-
-    def show_goal(self, data: mujoco.MjData) -> None:
-        data.mocap_pos[self._marker] = self.goal

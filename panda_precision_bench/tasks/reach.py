@@ -17,12 +17,10 @@ class ReachTask(Task):
     """Goal: a point sampled uniformly in a 30 x 30 x 25 cm box above the table centre; achieved: the TCP."""
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
-        add_goal_marker(spec, "goal", mujoco.mjtGeom.mjGEOM_SPHERE, [0.01], (0.1, 0.9, 0.1, 0.4))
+        add_goal_marker(spec, 0, mujoco.mjtGeom.mjGEOM_SPHERE, [0.01], (0.1, 0.9, 0.1, 0.4))
 
-    def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        self._data = data
+    def bind_objects(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self._tcp = model.site(ROBOT_PREFIX + TCP_SITE).id
-        self._marker = int(model.body("goal").mocapid[0])
 
     def reset_objects(self, rng: np.random.Generator) -> None:
         pass
@@ -31,10 +29,7 @@ class ReachTask(Task):
         return rng.uniform(GOAL_LOW, GOAL_HIGH)
 
     def achieved_goal(self) -> np.ndarray:
-        return self._data.site_xpos[self._tcp].copy()
+        return self.data.site_xpos[self._tcp].copy()
 
     def observation(self) -> np.ndarray:
         return np.empty(0)
-
-    def show_goal(self, data: mujoco.MjData) -> None:
-        data.mocap_pos[self._marker] = self.goal

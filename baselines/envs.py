@@ -1,0 +1,59 @@
+"""Vectorised panda_precision_bench environments at chosen success thresholds."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+
+from baselines.errors import UserError
+
+__all__ = ["make_goal_vec_env", "set_thresholds", "task_spec", "threshold_kwargs"]
+
+
+def task_spec(env_id: str) -> Any:
+    """The ``panda_precision_bench.registry`` TaskSpec of ``env_id`` (importing the package registers the
+    gymnasium ids); :class:`UserError` listing the known ids for an unknown one."""
+    from panda_precision_bench import registry
+
+    try:
+        return registry.get_spec(env_id)
+    except ValueError as error:
+        raise UserError(str(error)) from None
+
+
+def threshold_kwargs(env_id: str, distance_threshold: float, rotation_threshold: float | None) -> dict[str, float]:
+    """Threshold keyword arguments for ``env_id``; :class:`UserError` for a rotation threshold on a task without
+    orientation goal or a non-positive threshold."""
+    spec = task_spec(env_id)
+    if distance_threshold <= 0:
+        raise UserError(f"the distance threshold must be positive, got {distance_threshold}")
+    kwargs = {"distance_threshold": distance_threshold}
+    if rotation_threshold is not None:
+        if spec.rotation_threshold is None:
+            raise UserError(f"{env_id} has no orientation goal, so it takes no rotation threshold")
+        if rotation_threshold <= 0:
+            raise UserError(f"the rotation threshold must be positive, got {rotation_threshold}")
+        kwargs["rotation_threshold"] = rotation_threshold
+    return kwargs
+
+
+def make_goal_vec_env(
+    env_id: str, n_envs: int, distance_threshold: float, rotation_threshold: float | None
+) -> VecEnv:
+    """``n_envs`` Monitor-wrapped copies of ``env_id`` in a DummyVecEnv, logging ``is_success`` per episode."""
+    return make_vec_env(
+        env_id,
+        n_envs=n_envs,
+        env_kwargs=threshold_kwargs(env_id, distance_threshold, rotation_threshold),
+        vec_env_cls=DummyVecEnv,
+        monitor_kwargs={"info_keywords": ("is_success",)},
+    )
+
+
+def set_thresholds(
+    env: VecEnv, env_id: str, distance_threshold: float, rotation_threshold: float | None
+) -> None:
+    """Change the success thresholds of every copy of ``env_id`` in ``env`` (the task's ``set_thresholds``)."""
+    env.env_method("set_thresholds", **threshold_kwargs(env_id, distance_threshold, rotation_threshold))

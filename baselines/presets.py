@@ -1,0 +1,114 @@
+"""Named TQC + HER hyperparameter presets, the single place where agent hyperparameters are defined.
+
+``paper``
+    The paper's implementation details: 3 x 512 ReLU networks (tanh-squashed actions, TQC's default), 2 critics,
+    learning rate 1e-3, batch size 2048, replay buffer 1e6, discount 0.99, ``n_sampled_goal`` k = 4. The
+    remaining values (tau 0.05, learning_starts 1000, one gradient step per env step, automatic entropy
+    coefficient, TQC's 25 quantiles with 2 dropped per critic) are RL Baselines3 Zoo's TQC hyperparameters
+    for the panda-gym tasks, which the paper says it uses. Note that rl-zoo3 itself uses gamma 0.95 for those
+    tasks; the paper states 0.99, which is what this preset uses.
+``small``
+    The same algorithm scaled down to train in minutes on 2 CPU cores: 2 x 256 networks, batch size 256,
+    replay buffer 2e5; every other value as in ``paper``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from baselines.strategies import Strategy
+
+__all__ = ["PRESETS", "Preset", "get_preset"]
+
+
+@dataclass(frozen=True)
+class Preset:
+    """TQC + HER hyperparameters (see the module docstring for where each value comes from)."""
+
+    name: str
+    net_arch: tuple[int, ...]
+    n_critics: int
+    learning_rate: float
+    batch_size: int
+    buffer_size: int
+    gamma: float
+    tau: float
+    learning_starts: int
+    train_freq: int
+    gradient_steps: int
+    n_sampled_goal: int
+    n_quantiles: int = 25
+    top_quantiles_to_drop_per_net: int = 2
+    ent_coef: str = "auto"
+
+    def tqc_kwargs(self, strategy: Strategy) -> dict[str, Any]:
+        """Keyword arguments of ``sb3_contrib.TQC`` (besides policy, env and run settings) for ``strategy``."""
+        return {
+            "learning_rate": self.learning_rate,
+            "buffer_size": self.buffer_size,
+            "learning_starts": self.learning_starts,
+            "batch_size": self.batch_size,
+            "tau": self.tau,
+            "gamma": self.gamma,
+            "train_freq": self.train_freq,
+            "gradient_steps": self.gradient_steps,
+            "ent_coef": self.ent_coef,
+            "top_quantiles_to_drop_per_net": self.top_quantiles_to_drop_per_net,
+            "replay_buffer_class": strategy.buffer_class,
+            "replay_buffer_kwargs": strategy.replay_buffer_kwargs(self.n_sampled_goal),
+            "policy_kwargs": {
+                "net_arch": list(self.net_arch),
+                "n_critics": self.n_critics,
+                "n_quantiles": self.n_quantiles,
+            },
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        """All values, for run configurations."""
+        values = asdict(self)
+        values["net_arch"] = list(self.net_arch)
+        return values
+
+
+PRESETS: dict[str, Preset] = {
+    preset.name: preset
+    for preset in (
+        Preset(
+            name="paper",
+            net_arch=(512, 512, 512),
+            n_critics=2,
+            learning_rate=1e-3,
+            batch_size=2048,
+            buffer_size=1_000_000,
+            gamma=0.99,
+            tau=0.05,
+            learning_starts=1000,
+            train_freq=1,
+            gradient_steps=1,
+            n_sampled_goal=4,
+        ),
+        Preset(
+            name="small",
+            net_arch=(256, 256),
+            n_critics=2,
+            learning_rate=1e-3,
+            batch_size=256,
+            buffer_size=200_000,
+            gamma=0.99,
+            tau=0.05,
+            learning_starts=1000,
+            train_freq=1,
+            gradient_steps=1,
+            n_sampled_goal=4,
+        ),
+    )
+}
+
+
+def get_preset(name: str) -> Preset:
+    """The preset called ``name``; ``ValueError`` naming the known presets otherwise."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"unknown preset {name!r}; known presets: {', '.join(sorted(PRESETS))}") from None

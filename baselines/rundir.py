@@ -1,0 +1,192 @@
+"""The on-disk layout of a training run, with atomic writes.
+
+A run directory holds::
+
+    config.json            RunConfig, preset values, package versions, commit, creation time
+    metrics.json           {"config": ..., "complete": bool, "evaluations": [row, ...]}
+    metrics.csv            the same rows, each with the run's env, strategy, preset, thresholds and seed
+    checkpoints/LATEST     name of the newest complete checkpoint directory
+    checkpoints/step_N/    model.zip, replay_buffer.pkl, rng.pkl, state.json (num_timesteps, rows, wall time)
+    final_model.zip        the trained policy, once training reached its timesteps
+    tensorboard/           TensorBoard event files
+
+Every file is written to a temporary name and moved into place with ``os.replace`` (checkpoint directories are
+renamed into place whole, then ``LATEST`` is switched), so a run killed at any moment leaves the previous
+complete version of each file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import pickle
+import shutil
+import tempfile
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.errors import UserError
+from baselines.metrics import LearningCurve
+
+__all__ = ["RunConfig", "RunDir", "atomic_write_text"]
+
+#: Columns of a metrics row, in CSV order after the identifying columns.
+METRIC_COLUMNS = ("timesteps", "success_rate", "final_success_rate", "mean_return", "episodes", "wall_time_s")
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as file:
+            file.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_json(path: Path, value: Any) -> None:
+    atomic_write_text(path, json.dumps(value, indent=2) + "\n")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that defines a training run (thresholds resolved to numbers)."""
+
+    env_id: str
+    strategy: str
+    preset: str
+    distance_threshold: float
+    rotation_threshold: float | None
+    seed: int
+    timesteps: int
+    eval_freq: int
+    eval_episodes: int
+    n_envs: int
+    plugins: tuple[str, ...] = field(default=())
+
+    def to_json(self) -> dict[str, Any]:
+        values = asdict(self)
+        values["plugins"] = list(self.plugins)
+        return values
+
+    @classmethod
+    def from_json(cls, values: dict[str, Any]) -> RunConfig:
+        names = {f.name for f in fields(cls)}
+        return cls(**{**{k: v for k, v in values.items() if k in names}, "plugins": tuple(values.get("plugins", ()))})
+
+    def identity(self) -> dict[str, Any]:
+        """The columns that name the run in every metrics row."""
+        return {
+            "env_id": self.env_id,
+            "strategy": self.strategy,
+            "preset": self.preset,
+            "distance_threshold": self.distance_threshold,
+            "rotation_threshold": self.rotation_threshold,
+            "seed": self.seed,
+        }
+
+
+class RunDir:
+    """Paths and atomic reads/writes of one run directory (see the module docstring for the layout)."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self.config_file = self.path / "config.json"
+        self.metrics_json = self.path / "metrics.json"
+        self.metrics_csv = self.path / "metrics.csv"
+        self.final_model = self.path / "final_model.zip"
+        self.checkpoints = self.path / "checkpoints"
+        self.tensorboard = self.path / "tensorboard"
+
+    def exists(self) -> bool:
+        return self.config_file.exists()
+
+    def write_config(self, config: RunConfig, extra: dict[str, Any]) -> None:
+        atomic_write_json(self.config_file, {**config.to_json(), **extra})
+
+    def read_config(self) -> RunConfig:
+        return RunConfig.from_json(self._read_json(self.config_file, "run configuration"))
+
+    def read_config_json(self) -> dict[str, Any]:
+        """The whole config file, including preset values and provenance."""
+        return self._read_json(self.config_file, "run configuration")
+
+    def write_metrics(self, config: RunConfig, rows: list[dict[str, Any]], complete: bool) -> None:
+        """Write the evaluation rows as ``metrics.json`` and ``metrics.csv``."""
+        atomic_write_json(self.metrics_json, {"config": config.to_json(), "complete": complete, "evaluations": rows})
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=[*config.identity(), *METRIC_COLUMNS], lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({**config.identity(), **row})
+        atomic_write_text(self.metrics_csv, text.getvalue())
+
+    def read_metrics(self) -> dict[str, Any]:
+        return self._read_json(self.metrics_json, "metrics file")
+
+    def learning_curve(self, metric: str = "success_rate") -> LearningCurve:
+        rows = self.read_metrics()["evaluations"]
+        if not rows:
+            raise UserError(f"{self.metrics_json} has no evaluations yet")
+        return LearningCurve(
+            np.array([row["timesteps"] for row in rows], dtype=np.int64),
+            np.array([row[metric] for row in rows], dtype=float),
+        )
+
+    def latest_checkpoint(self) -> Path | None:
+        """Directory of the newest complete checkpoint, or ``None`` if none was written."""
+        latest = self.checkpoints / "LATEST"
+        if not latest.exists():
+            return None
+        return self.checkpoints / latest.read_text(encoding="utf-8").strip()
+
+    def write_checkpoint(self, num_timesteps: int, save: Any, state: dict[str, Any], rng: dict[str, Any]) -> Path:
+        """Write a checkpoint: ``save(directory)`` stores the model and replay buffer there, ``state`` goes to
+        ``state.json`` and ``rng`` to ``rng.pkl``; older checkpoints are removed once it is in place."""
+        self.checkpoints.mkdir(parents=True, exist_ok=True)
+        name = f"step_{num_timesteps:010d}"
+        tmp = Path(tempfile.mkdtemp(dir=self.checkpoints, prefix=f".{name}."))
+        try:
+            save(tmp)
+            (tmp / "state.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
+            with open(tmp / "rng.pkl", "wb") as file:
+                pickle.dump(rng, file)
+            final = self.checkpoints / name
+            if final.exists():
+                shutil.rmtree(final)
+            os.replace(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        atomic_write_text(self.checkpoints / "LATEST", name + "\n")
+        for old in self.checkpoints.iterdir():
+            if old.name != name and old.name.startswith("step_"):
+                shutil.rmtree(old)
+        return final
+
+    def read_checkpoint(self, checkpoint: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+        """``(state, rng)`` of a checkpoint; :class:`UserError` if they are missing or corrupt."""
+        state = self._read_json(checkpoint / "state.json", "checkpoint state")
+        try:
+            with open(checkpoint / "rng.pkl", "rb") as file:
+                rng = pickle.load(file)
+        except (OSError, EOFError, pickle.UnpicklingError) as error:
+            raise UserError(f"checkpoint {checkpoint} is unreadable ({error})") from None
+        return state, rng
+
+    @staticmethod
+    def _read_json(path: Path, what: str) -> dict[str, Any]:
+        try:
+            return json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise UserError(f"no {what} at {path}") from None
+        except (OSError, ValueError) as error:
+            raise UserError(f"{what} {path} is unreadable ({error})") from None

@@ -1,0 +1,183 @@
+"""``ppb train`` / ``python -m baselines.train``: train a TQC + HER agent into a run directory.
+
+Example::
+
+    python -m baselines.train --env PandaReach-v0 --strategy next_future --distance-threshold 0.01 \\
+        --preset small --seed 0 --timesteps 10000 --out runs/reach_1cm_nf_s0
+    python -m baselines.train --out runs/reach_1cm_nf_s0 --resume            # continue a killed run
+    python -m baselines.train --out runs/reach_1cm_nf_s0 --resume --timesteps 20000   # extend it
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import math
+import sys
+from collections.abc import Sequence
+
+from baselines.errors import UserError, run_command
+
+__all__ = ["add_arguments", "main", "run"]
+
+#: Defaults of the run-defining flags, used for new runs; with --resume these flags default to the run's values.
+DEFAULTS = {
+    "strategy": "next_future",
+    "preset": "small",
+    "seed": 0,
+    "eval_freq": 1000,
+    "eval_episodes": 20,
+    "n_envs": 1,
+}
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0 or math.isinf(value):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``train`` flags to ``parser``."""
+    parser.add_argument("--env", dest="env_id", help="task id, e.g. PandaReach-v0 (required for a new run)")
+    parser.add_argument("--strategy", help=f"registered HER strategy (default {DEFAULTS['strategy']})")
+    parser.add_argument("--preset", help=f"hyperparameter preset: paper or small (default {DEFAULTS['preset']})")
+    parser.add_argument(
+        "--distance-threshold", type=positive_float, help="success distance threshold in m (default: the task's)"
+    )
+    parser.add_argument(
+        "--rotation-threshold", type=positive_float, help="success rotation threshold in rad (default: the task's)"
+    )
+    parser.add_argument("--seed", type=int, help=f"random seed (default {DEFAULTS['seed']})")
+    parser.add_argument("--timesteps", type=positive_int, help="total env steps (required for a new run)")
+    parser.add_argument("--out", required=True, help="run directory")
+    parser.add_argument(
+        "--eval-freq",
+        type=positive_int,
+        help=f"env steps between evaluations and checkpoints, rounded up to whole episodes of all envs "
+        f"(default {DEFAULTS['eval_freq']})",
+    )
+    parser.add_argument(
+        "--eval-episodes", type=positive_int, help=f"episodes per evaluation (default {DEFAULTS['eval_episodes']})"
+    )
+    parser.add_argument("--n-envs", type=positive_int, help=f"parallel training envs (default {DEFAULTS['n_envs']})")
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        dest="plugins",
+        metavar="MODULE_OR_FILE",
+        help="module name or .py file registering extra HER strategies (repeatable)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its last checkpoint (run flags default to the run's; "
+        "--timesteps may extend it)",
+    )
+    parser.add_argument("--device", default="auto", help="torch device: auto, cpu, cuda (default auto)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _new_config(args: argparse.Namespace):
+    """The RunConfig of a new run from the flags, validated; :class:`UserError` for a bad combination."""
+    from baselines.envs import task_spec, threshold_kwargs
+    from baselines.presets import get_preset
+    from baselines.rundir import RunConfig
+    from baselines.strategies import get_strategy, load_plugins
+
+    if args.env_id is None or args.timesteps is None:
+        raise UserError("a new run needs --env and --timesteps (or pass --resume to continue the run in --out)")
+    values = {key: default if getattr(args, key) is None else getattr(args, key) for key, default in DEFAULTS.items()}
+    plugins = tuple(args.plugins or ())
+    try:
+        load_plugins(plugins)
+        get_strategy(values["strategy"])
+        get_preset(values["preset"])
+    except ValueError as error:
+        raise UserError(str(error)) from None
+    spec = task_spec(args.env_id)
+    distance = spec.distance_threshold if args.distance_threshold is None else args.distance_threshold
+    rotation = spec.rotation_threshold if args.rotation_threshold is None else args.rotation_threshold
+    threshold_kwargs(args.env_id, distance, rotation)
+    if args.timesteps % values["n_envs"]:
+        raise UserError(f"--timesteps ({args.timesteps}) must be a multiple of --n-envs ({values['n_envs']})")
+    episode_steps = values["n_envs"] * spec.max_episode_steps
+    eval_freq = math.ceil(values["eval_freq"] / episode_steps) * episode_steps
+    if eval_freq != values["eval_freq"]:
+        print(f"note: --eval-freq rounded up to {eval_freq} (whole episodes of all envs)", file=sys.stderr)
+    return RunConfig(
+        env_id=args.env_id,
+        strategy=values["strategy"],
+        preset=values["preset"],
+        distance_threshold=distance,
+        rotation_threshold=rotation,
+        seed=values["seed"],
+        timesteps=args.timesteps,
+        eval_freq=eval_freq,
+        eval_episodes=values["eval_episodes"],
+        n_envs=values["n_envs"],
+        plugins=tuple(_absolute(plugin) for plugin in plugins),
+    )
+
+
+def _absolute(plugin: str) -> str:
+    """Plugin files are recorded with absolute paths, so the run can be resumed or evaluated from anywhere."""
+    from pathlib import Path
+
+    return str(Path(plugin).resolve()) if plugin.endswith(".py") else plugin
+
+
+def _check_resume_flags(args: argparse.Namespace, run_dir) -> None:
+    """With --resume, run-defining flags may only repeat the run's values."""
+    config = run_dir.read_config().to_json()
+    given = {key: getattr(args, key) for key in (*DEFAULTS, "env_id", "distance_threshold", "rotation_threshold")}
+    if args.plugins:
+        given["plugins"] = [_absolute(plugin) for plugin in args.plugins]
+    for key, value in given.items():
+        if value is not None and value != config[key]:
+            raise UserError(f"--resume: the run in {run_dir.path} has {key}={config[key]!r}, not {value!r}")
+
+
+def _train(args: argparse.Namespace) -> int:
+    from baselines import training
+    from baselines.rundir import RunDir
+
+    run_dir = RunDir(args.out)
+    if args.resume:
+        if not run_dir.exists():
+            raise UserError(f"--resume: {run_dir.path} holds no run (no config.json)")
+        _check_resume_flags(args, run_dir)
+        config = training.resume(run_dir, args.timesteps, args.device, progress=not args.no_progress)
+    else:
+        config = _new_config(args)
+        training.start(config, run_dir, args.device, progress=not args.no_progress)
+    rows = run_dir.read_metrics()["evaluations"]
+    best = max(rows, key=lambda row: row["success_rate"])
+    print(
+        f"{config.env_id} {config.strategy} [{config.preset}] seed {config.seed}: {rows[-1]['timesteps']} steps, "
+        f"final success {rows[-1]['success_rate']:.2f}, max success {best['success_rate']:.2f} "
+        f"(step {best['timesteps']}); metrics in {run_dir.metrics_csv}"
+    )
+    return 0
+
+
+#: The ``train`` command: ``args -> exit code``.
+run = functools.partial(run_command, _train)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m baselines.train", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

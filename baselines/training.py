@@ -1,0 +1,227 @@
+"""Training a TQC + HER agent into a run directory, with periodic evaluation, checkpoints and resuming.
+
+Evaluation, metrics writing and checkpointing happen together every ``eval_freq`` env steps (and at the end),
+at the start of a rollout: then every collected transition is in the replay buffer and every gradient step
+for it is done. ``eval_freq`` is a multiple of ``n_envs * max_episode_steps``, so with the tasks' time-limit-only
+episodes a checkpoint falls on an episode boundary of every env and resuming loses no transition: the resumed
+run restores model, optimiser states, replay buffer, metrics rows and RNG states and starts fresh episodes
+(with env seeds derived from the step count, so they are new episodes, not replays of the first ones). A
+resumed run is therefore statistically, not bit-for-bit, the same as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import pickle
+import random
+import time
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from sb3_contrib import TQC
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnv
+from tqdm import tqdm
+
+from baselines.envs import make_goal_vec_env
+from baselines.errors import UserError
+from baselines.evaluation import EVAL_SEED_OFFSET, evaluate, make_eval_env
+from baselines.presets import get_preset
+from baselines.provenance import git_commit, package_versions, utc_now
+from baselines.rundir import RunConfig, RunDir
+from baselines.strategies import get_strategy, load_plugins
+
+__all__ = ["TB_LOG_NAME", "build_model", "resume", "start"]
+
+TB_LOG_NAME = "TQC"
+#: Exceptions with which SB3 / pickle / zipfile report an unreadable model or replay-buffer file.
+_CORRUPT_FILE_ERRORS = (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, ValueError, KeyError, RuntimeError, OSError)
+
+
+def build_model(config: RunConfig, env: VecEnv, device: str, tensorboard_log: str | None) -> TQC:
+    """A new TQC agent for ``config`` (preset hyperparameters, strategy's HER buffer) on ``env``."""
+    preset = get_preset(config.preset)
+    return TQC(
+        "MultiInputPolicy",
+        env,
+        seed=config.seed,
+        device=device,
+        tensorboard_log=tensorboard_log,
+        verbose=0,
+        **preset.tqc_kwargs(get_strategy(config.strategy)),
+    )
+
+
+def _rng_state() -> dict[str, Any]:
+    return {"numpy": np.random.get_state(), "torch": th.get_rng_state(), "python": random.getstate()}
+
+
+def _set_rng_state(state: dict[str, Any]) -> None:
+    np.random.set_state(state["numpy"])
+    th.set_rng_state(state["torch"])
+    random.setstate(state["python"])
+
+
+class _RunCallback(BaseCallback):
+    """Evaluates, writes metrics and checkpoints every ``eval_freq`` env steps; drives a tqdm progress bar."""
+
+    def __init__(
+        self,
+        run: RunDir,
+        config: RunConfig,
+        eval_env: VecEnv,
+        rows: list[dict[str, Any]],
+        wall_time_s: float,
+        progress: bool,
+    ) -> None:
+        super().__init__()
+        self.run, self.config, self.eval_env, self.rows = run, config, eval_env, rows
+        self._wall_time_before = wall_time_s
+        self._progress = progress
+
+    def _on_training_start(self) -> None:
+        self._session_start = time.monotonic()
+        self._next_eval = self.rows[-1]["timesteps"] + self.config.eval_freq if self.rows else 0
+        self._bar = tqdm(
+            total=self.config.timesteps,
+            initial=self.model.num_timesteps,
+            unit="step",
+            desc=f"{self.config.env_id} {self.config.strategy} [{self.config.preset}] seed {self.config.seed}",
+            disable=not self._progress,
+            dynamic_ncols=True,
+        )
+
+    def _on_rollout_start(self) -> None:
+        if self.model.num_timesteps >= self._next_eval:
+            self._evaluate_and_checkpoint(complete=False)
+            self._next_eval += self.config.eval_freq
+
+    def _on_step(self) -> bool:
+        self._bar.update(self.training_env.num_envs)
+        return True
+
+    def _on_training_end(self) -> None:
+        self._evaluate_and_checkpoint(complete=True)
+        self._bar.close()
+
+    def _wall_time(self) -> float:
+        return self._wall_time_before + time.monotonic() - self._session_start
+
+    def _evaluate_and_checkpoint(self, complete: bool) -> None:
+        result = evaluate(self.model, self.eval_env, self.config.eval_episodes, self.config.seed + EVAL_SEED_OFFSET)
+        step = self.model.num_timesteps
+        self.rows.append({"timesteps": step, **result.as_dict(), "wall_time_s": round(self._wall_time(), 3)})
+        for key in ("success_rate", "final_success_rate", "mean_return"):
+            self.logger.record(f"eval/{key}", getattr(result, key))
+        self.logger.dump(step)
+        self._bar.set_postfix(success=f"{result.success_rate:.2f}", refresh=False)
+
+        def save(directory: Path) -> None:
+            self.model.save(directory / "model.zip")
+            self.model.save_replay_buffer(directory / "replay_buffer.pkl")
+
+        state = {"num_timesteps": step, "rows": self.rows, "wall_time_s": self._wall_time()}
+        self.run.write_checkpoint(step, save, state, _rng_state())
+        if complete:
+            save_atomically(self.model, self.run.final_model)
+        self.run.write_metrics(self.config, self.rows, complete=complete)
+
+
+def save_atomically(model: TQC, path: Path) -> None:
+    """``model.save(path)`` through a temporary file and ``os.replace``."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    model.save(tmp)
+    tmp.replace(path)
+
+
+def _learn(
+    model: TQC, run: RunDir, config: RunConfig, rows: list[dict[str, Any]], wall_time_s: float, progress: bool
+) -> None:
+    eval_env = make_eval_env(config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold)
+    callback = _RunCallback(run, config, eval_env, rows, wall_time_s, progress)
+    try:
+        model.learn(
+            total_timesteps=config.timesteps - model.num_timesteps,
+            callback=callback,
+            tb_log_name=TB_LOG_NAME,
+            reset_num_timesteps=False,
+        )
+    finally:
+        eval_env.close()
+        model.env.close()
+
+
+def _train_env(config: RunConfig) -> VecEnv:
+    return make_goal_vec_env(config.env_id, config.n_envs, config.distance_threshold, config.rotation_threshold)
+
+
+def start(config: RunConfig, run: RunDir, device: str, progress: bool) -> None:
+    """Train a new run of ``config`` into the (new or empty) directory ``run``."""
+    if run.path.exists() and any(run.path.iterdir()):
+        raise UserError(f"{run.path} is not empty; pass --resume to continue the run in it, or choose another --out")
+    preset = get_preset(config.preset)
+    run.path.mkdir(parents=True, exist_ok=True)
+    strategy = get_strategy(config.strategy)
+    run.write_config(
+        config,
+        {
+            "preset_values": preset.as_dict(),
+            "strategy_class": strategy.class_path,
+            "strategy_kwargs": dict(strategy.buffer_kwargs),
+            "versions": package_versions(),
+            "commit": git_commit(),
+            "created": utc_now(),
+        },
+    )
+    model = build_model(config, _train_env(config), device, str(run.tensorboard))
+    _learn(model, run, config, rows=[], wall_time_s=0.0, progress=progress)
+
+
+def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[str, Any]]:
+    """Model (with replay buffer and RNG states restored) and state of the run's latest checkpoint."""
+    checkpoint = run.latest_checkpoint()
+    if checkpoint is None:
+        raise UserError(f"{run.path} has no checkpoint to resume from")
+    state, rng = run.read_checkpoint(checkpoint)
+    try:
+        model = TQC.load(checkpoint / "model.zip", env=env, device=device, tensorboard_log=str(run.tensorboard))
+        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+    except _CORRUPT_FILE_ERRORS as error:
+        raise UserError(
+            f"checkpoint {checkpoint} is corrupt or unreadable ({type(error).__name__}: {error}); "
+            "delete the run directory and train again"
+        ) from None
+    if model.num_timesteps != state["num_timesteps"]:
+        raise UserError(f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
+                        f"state at step {state['num_timesteps']}")
+    _set_rng_state(rng)
+    return model, state
+
+
+def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> RunConfig:
+    """Continue the run in ``run`` from its latest checkpoint, up to ``timesteps`` (default: the run's own)."""
+    config = run.read_config()
+    if timesteps is not None:
+        if timesteps % config.n_envs:
+            raise UserError(f"--timesteps must be a multiple of the run's --n-envs ({config.n_envs})")
+        config = RunConfig.from_json({**config.to_json(), "timesteps": timesteps})
+    load_plugins(config.plugins)
+    get_strategy(config.strategy)
+    env = _train_env(config)
+    model, state = load_checkpoint(run, env, device)
+    if model.num_timesteps > config.timesteps:
+        raise UserError(f"the run is already at step {model.num_timesteps}, past --timesteps {config.timesteps}")
+    env.seed(config.seed + model.num_timesteps)  # fresh episodes, not the ones the run started with
+    extra = {k: v for k, v in run.read_config_json().items() if k not in config.to_json()}
+    extra["resumes"] = [*extra.get("resumes", []), {"at_timesteps": model.num_timesteps, "time": utc_now()}]
+    run.write_config(config, extra)
+    if model.num_timesteps == config.timesteps:  # killed after the final checkpoint, or nothing left to do
+        save_atomically(model, run.final_model)
+        run.write_metrics(config, state["rows"], complete=True)
+        return config
+    _learn(model, run, config, rows=list(state["rows"]), wall_time_s=state["wall_time_s"], progress=progress)
+    return config
+
+

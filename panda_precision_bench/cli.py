@@ -1,0 +1,144 @@
+"""The ``ppb`` command: list the environments, run demo episodes, and (from ``baselines``) train and evaluate."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from panda_precision_bench.registry import TASKS, get_spec, table_rows
+
+
+def markdown_table(rows: list[dict[str, object]]) -> str:
+    """Rows of equal keys as a GitHub markdown table."""
+    header = list(rows[0])
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(row[key]) for key in header) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def envs_table_markdown() -> str:
+    """The registry as the markdown table that the README shows."""
+    rows = [{**row, "id": f"`{row['id']}`"} for row in table_rows()]
+    return markdown_table(rows)
+
+
+def _command_envs(args: argparse.Namespace) -> int:
+    if args.markdown:
+        print(envs_table_markdown())
+        return 0
+    rows = table_rows()
+    widths = {key: max(len(key), *(len(str(row[key])) for row in rows)) for key in rows[0]}
+    print("  ".join(key.ljust(width) for key, width in widths.items()))
+    for row in rows:
+        print("  ".join(str(row[key]).ljust(width) for key, width in widths.items()))
+    return 0
+
+
+def _command_demo(args: argparse.Namespace) -> int:
+    from panda_precision_bench.scripted import run_episode, scripted_policy
+
+    get_spec(args.env)  # unknown ids fail here with the list of known ones
+    kwargs = {"distance_threshold": args.distance_threshold, "rotation_threshold": args.rotation_threshold}
+    kwargs = {key: value for key, value in kwargs.items() if value is not None}
+    render_mode = "rgb_array" if args.video else ("human" if args.render else None)
+    env = gym.make(args.env, render_mode=render_mode, **kwargs)
+    if args.policy == "scripted":
+        policy = scripted_policy(env)
+    else:
+        env.action_space.seed(args.seed)
+        policy = lambda _observation: env.action_space.sample()  # noqa: E731
+    frames: list[np.ndarray] = []
+    results = []
+    for episode in tqdm(range(args.episodes), desc=f"{args.env} ({args.policy})", unit="episode"):
+        if args.video:
+            results.append(_recorded_episode(env, policy, args.seed + episode, frames))
+        else:
+            results.append(run_episode(env, policy, seed=args.seed + episode))
+    env.close()
+    success_any = np.mean([result["success_any"] for result in results])
+    success_final = np.mean([result["success_final"] for result in results])
+    base = env.unwrapped
+    thresholds = f"distance_threshold={base.distance_threshold:g} m"
+    if base.goal_layout.has_orientation:
+        thresholds += f", rotation_threshold={base.rotation_threshold:g} rad"
+    print(f"{args.env} {args.policy} policy, {args.episodes} episodes, {thresholds}")
+    print(f"success rate (goal achieved at any step): {success_any:.3f}")
+    print(f"success rate (at the final step):         {success_final:.3f}")
+    if args.video:
+        import imageio.v2 as imageio
+
+        imageio.mimsave(args.video, frames, fps=env.metadata["render_fps"])
+        print(f"video written to {args.video}")
+    return 0
+
+
+def _recorded_episode(env, policy, seed: int, frames: list[np.ndarray]) -> dict[str, object]:
+    observation, info = env.reset(seed=seed)
+    frames.append(env.render())
+    ever = info["is_success"]
+    while True:
+        observation, _, terminated, truncated, info = env.step(policy(observation))
+        frames.append(env.render())
+        ever = ever or info["is_success"]
+        if terminated or truncated:
+            return {"success_any": ever, "success_final": info["is_success"]}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ppb", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    envs = commands.add_parser("envs", help="print the table of registered environments")
+    envs.add_argument("--markdown", action="store_true", help="print it as a markdown table")
+    envs.set_defaults(func=_command_envs)
+
+    demo = commands.add_parser("demo", help="run episodes with the scripted oracle or random actions")
+    demo.add_argument("env", help=f"environment id, one of: {', '.join(TASKS)}")
+    demo.add_argument("--policy", choices=("scripted", "random"), default="scripted")
+    demo.add_argument("--episodes", type=_positive_int, default=10)
+    demo.add_argument("--seed", type=int, default=0, help="seed of the first episode (then +1 each)")
+    demo.add_argument("--distance-threshold", type=float, help="success radius in metres")
+    demo.add_argument("--rotation-threshold", type=float, help="success angle in radians (orientation tasks)")
+    demo.add_argument("--video", metavar="OUT.mp4", help="record every episode into this video file")
+    demo.add_argument("--render", action="store_true", help="show the episodes in the MuJoCo viewer")
+    demo.set_defaults(func=_command_demo)
+
+    try:
+        from baselines.cli import add_commands
+    except ImportError as error:  # the baselines need torch and SB3, which a minimal install may lack
+        missing = str(error)
+        for name in ("train", "eval"):
+            stub = commands.add_parser(name, help=f"unavailable: {missing}")
+            stub.set_defaults(func=lambda _args, message=missing: _fail(f"baselines unavailable: {message}"))
+    else:
+        add_commands(commands)
+    return parser
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
+
+
+def _fail(message: str) -> int:
+    print(f"ppb: error: {message}", file=sys.stderr)
+    return 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as error:  # bad user input: say what is wrong, no traceback
+        return _fail(str(error))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

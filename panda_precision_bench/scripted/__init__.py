@@ -1,0 +1,47 @@
+"""Scripted oracle policies: hand-written closed-loop controllers that show each task is solvable, and how
+precisely.
+
+An oracle reads the unwrapped env's robot and task directly (it may see everything) and returns an action.
+``scripted_policy(env)`` builds the oracle registered for the env's task in :data:`ORACLES`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from panda_precision_bench.env import PandaGoalEnv
+from panda_precision_bench.scripted.common import Policy
+from panda_precision_bench.scripted.push import PushOracle
+from panda_precision_bench.scripted.reach import ReachOracle
+from panda_precision_bench.tasks import PushTask, ReachTask, Task
+
+ORACLES: dict[type[Task], Callable[[PandaGoalEnv], Policy]] = {
+    ReachTask: ReachOracle,
+    PushTask: PushOracle,
+}
+
+
+def scripted_policy(env) -> Policy:
+    """The oracle for ``env``'s task (``env`` may be wrapped)."""
+    base = env.unwrapped
+    try:
+        oracle = ORACLES[type(base.task)]
+    except KeyError:
+        raise ValueError(f"no scripted policy for {type(base.task).__name__}") from None
+    return oracle(base)
+
+
+def run_episode(env, policy: Policy, seed: int | None = None) -> dict[str, float | bool]:
+    """One episode; returns whether the goal was achieved at any step and at the final step."""
+    observation, info = env.reset(seed=seed)
+    ever, steps = info["is_success"], 0
+    while True:
+        observation, _, terminated, truncated, info = env.step(policy(observation))
+        ever, steps = ever or info["is_success"], steps + 1
+        if terminated or truncated:
+            return {
+                "success_any": bool(ever),
+                "success_final": bool(info["is_success"]),
+                "steps": steps,
+                "final_distance": info["distance"],
+            }

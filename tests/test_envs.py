@@ -1,0 +1,270 @@
+"""Behaviour every registered environment must have: gymnasium/SB3 conformance, rewards, seeding, copies,
+thresholds and clear errors on bad input."""
+
+import copy
+import pickle
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from panda_precision_bench import PRECISION_PRESETS, get_spec
+from panda_precision_bench.registry import TASKS
+
+from .conftest import rollout
+
+
+def _random_actions(env: gym.Env, n: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1, 1, size=(n, *env.action_space.shape)).astype(np.float32)
+
+
+def test_spaces_match_registry(env_id):
+    spec = get_spec(env_id)
+    env = gym.make(env_id)
+    assert env.spec.max_episode_steps == spec.max_episode_steps
+    assert env.observation_space["observation"].shape == (spec.obs_dim,)
+    assert env.observation_space["desired_goal"].shape == (spec.goal_dim,)
+    assert env.observation_space["achieved_goal"].shape == (spec.goal_dim,)
+    assert env.action_space.shape == (spec.action_dim,)
+    assert env.unwrapped.distance_threshold == spec.distance_threshold
+    if spec.has_orientation:
+        assert env.unwrapped.rotation_threshold == spec.rotation_threshold
+    observation, info = env.reset(seed=0)
+    assert all(value.dtype == np.float32 for value in observation.values())
+    assert env.observation_space.contains(observation)
+    assert {"is_success", "distance"} <= set(info)
+    assert ("angle" in info) == spec.has_orientation
+
+
+def test_gymnasium_check_env_is_clean(env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym_check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+
+
+def test_sb3_check_env_is_clean(env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_check_env(gym.make(env_id).unwrapped, warn=True)
+
+
+def test_make_with_module_prefix_without_prior_import():
+    code = (
+        "import gymnasium; env = gymnasium.make('panda_precision_bench:PandaPush-v0'); "
+        "env.reset(seed=0); print(env.unwrapped.spec.id)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "PandaPush-v0"
+
+
+def test_batch_compute_reward_matches_step_and_per_sample(env_id):
+    env = gym.make(env_id, distance_threshold=0.05)
+    base = env.unwrapped
+    observation, _ = env.reset(seed=3)
+    achieved, desired, step_rewards = [], [], []
+    for action in _random_actions(env, 20):
+        observation, reward, _, _, info = env.step(action)
+        achieved.append(observation["achieved_goal"])
+        desired.append(observation["desired_goal"])
+        step_rewards.append(reward)
+    achieved, desired = np.array(achieved), np.array(desired)
+    batch = base.compute_reward(achieved, desired, None)
+    assert batch.shape == (len(achieved),)
+    np.testing.assert_array_equal(batch, np.array(step_rewards, dtype=np.float32))
+    # Relabel with achieved goals of other steps (HER's usage) so that both outcomes occur.
+    rng = np.random.default_rng(0)
+    relabelled = achieved[rng.integers(0, len(achieved), size=len(achieved))]
+    relabelled[::2] = achieved[::2]  # exact hits: reward 0
+    batch = base.compute_reward(achieved, relabelled, None)
+    single = np.array([base.compute_reward(a, d, None) for a, d in zip(achieved, relabelled, strict=True)])
+    np.testing.assert_array_equal(batch, single)
+    assert set(np.unique(batch)) <= {-1.0, 0.0} and (batch[::2] == 0).all()
+    grid = base.compute_reward(achieved.reshape(4, 5, -1), relabelled.reshape(4, 5, -1), None)
+    np.testing.assert_array_equal(grid, batch.reshape(4, 5))
+
+
+def test_dense_reward_is_negative_distance():
+    env = gym.make("PandaPush-v0", reward_type="dense")
+    observation, info = env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.zeros(3, dtype=np.float32))
+    assert reward == pytest.approx(-info["distance"], rel=1e-5)
+
+
+def test_same_seed_same_trajectory_bit_for_bit(env_id):
+    actions = _random_actions(gym.make(env_id), 25, seed=1)
+    first = rollout(gym.make(env_id), actions, seed=7)
+    second = rollout(gym.make(env_id), actions, seed=7)
+    for a, b in zip(first, second, strict=True):
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
+    other = rollout(gym.make(env_id), actions[:1], seed=8)
+    assert not np.array_equal(other[0]["desired_goal"], first[0]["desired_goal"])
+
+
+@pytest.mark.parametrize("duplicate", [pickle.loads, copy.deepcopy], ids=["pickle", "deepcopy"])
+def test_copies_continue_identically(env_id, duplicate):
+    env = gym.make(env_id)
+    actions = _random_actions(env, 10, seed=2)
+    rollout(env, actions[:5], seed=4)
+    clone = duplicate(pickle.dumps(env)) if duplicate is pickle.loads else duplicate(env)
+    for action in actions[5:]:
+        expected, *_ = env.step(action)
+        observed, *_ = clone.step(action)
+        np.testing.assert_array_equal(expected["observation"], observed["observation"])
+
+
+def test_gymnasium_make_vec():
+    envs = gym.make_vec("PandaReach-v0", num_envs=2, vectorization_mode="sync")
+    observations, _ = envs.reset(seed=0)
+    assert observations["observation"].shape == (2, get_spec("PandaReach-v0").obs_dim)
+    observations, rewards, *_ = envs.step(envs.action_space.sample())
+    assert rewards.shape == (2,)
+    envs.close()
+
+
+def test_sb3_subproc_vec_env():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    envs = make_vec_env("panda_precision_bench:PandaPush-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    observations = envs.reset()
+    assert observations["desired_goal"].shape == (2, 3)
+    envs.step(np.zeros((2, 3), dtype=np.float32))
+    envs.close()
+
+
+def test_no_episode_starts_solved(env_id):
+    # At the loosest preset many naive samplers would start some episodes solved.
+    env = gym.make(env_id, precision="standard")
+    for seed in range(40):
+        _, info = env.reset(seed=seed)
+        assert not info["is_success"], f"seed {seed} starts solved"
+
+
+def test_threshold_arguments_and_presets():
+    env = gym.make("PandaPush-v0", distance_threshold=0.01).unwrapped
+    assert env.distance_threshold == 0.01
+    env = gym.make("PandaPush-v0", precision="ultra").unwrapped
+    assert env.distance_threshold == PRECISION_PRESETS["ultra"].distance
+    env = gym.make("PandaPush-v0", precision="ultra", distance_threshold=0.03).unwrapped
+    assert env.distance_threshold == 0.03  # explicit values win over the preset
+    orientation_ids = [env_id for env_id, spec in TASKS.items() if spec.has_orientation]
+    for env_id in orientation_ids:
+        env = gym.make(env_id, precision="tight", rotation_threshold=0.4).unwrapped
+        assert (env.distance_threshold, env.rotation_threshold) == (PRECISION_PRESETS["tight"].distance, 0.4)
+
+
+def test_thresholds_decide_success():
+    env = gym.make("PandaReach-v0", distance_threshold=0.05)
+    base = env.unwrapped
+    observation, _ = env.reset(seed=0)
+    goal = observation["desired_goal"]
+    achieved = goal + np.array([0.007, 0.0, 0.0], dtype=np.float32)  # 7 mm off
+    assert base.compute_reward(achieved, goal, None) == 0.0
+    base.set_thresholds(distance_threshold=0.005)
+    assert base.compute_reward(achieved, goal, None) == -1.0
+    base.set_thresholds(distance_threshold=0.01)
+    assert base.compute_reward(achieved, goal, None) == 0.0
+    # The step reward and info follow the new threshold too.
+    _, reward, _, _, info = env.step(np.zeros(3, dtype=np.float32))
+    assert reward == (0.0 if info["distance"] <= 0.01 else -1.0)
+    assert info["is_success"] == (info["distance"] <= 0.01)
+
+
+def test_terminate_on_success_option():
+    from panda_precision_bench.scripted import scripted_policy
+
+    env = gym.make("PandaReach-v0", terminate_on_success=True)
+    policy = scripted_policy(env)
+    observation, _ = env.reset(seed=0)
+    for step in range(50):
+        observation, reward, terminated, truncated, info = env.step(policy(observation))
+        if terminated:
+            assert info["is_success"] and reward == 0.0
+            break
+    assert terminated and step < 49
+    # By default an episode runs to its time limit even when solved (HER needs that).
+    env = gym.make("PandaReach-v0")
+    policy = scripted_policy(env)
+    observation, _ = env.reset(seed=0)
+    outcomes = [env.step(policy(observation))[2:4] for _ in range(50)]
+    assert not any(terminated for terminated, _ in outcomes) and outcomes[-1][1]
+
+
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        (np.array([np.nan, 0.0, 0.0]), "finite"),
+        (np.array([np.inf, 0.0, 0.0]), "finite"),
+        (np.zeros(4), "shape"),
+        (np.zeros((1, 3)), "shape"),
+    ],
+)
+def test_bad_actions_raise(action, message):
+    env = gym.make("PandaPush-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step(action)
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, message",
+    [
+        ({"distance_threshold": -0.01}, ValueError, "distance_threshold"),
+        ({"distance_threshold": 0.0}, ValueError, "distance_threshold"),
+        ({"distance_threshold": float("nan")}, ValueError, "distance_threshold"),
+        ({"distance_threshold": float("inf")}, ValueError, "distance_threshold"),
+        ({"distance_threshold": "1cm"}, ValueError, "distance_threshold"),
+        ({"precision": "sloppy"}, ValueError, "unknown precision preset 'sloppy'"),
+        ({"rotation_threshold": 0.1}, ValueError, "no orientation goal"),
+        ({"reward_type": "shaped"}, ValueError, "reward_type"),
+        ({"max_step_size": 0.0}, ValueError, "max_step_size"),
+        ({"distanse_threshold": 0.01}, TypeError, "distanse_threshold"),
+    ],
+)
+def test_bad_arguments_fail_at_make(kwargs, error, message):
+    with pytest.raises(error, match=message):
+        gym.make("PandaPush-v0", **kwargs)
+
+
+def test_bad_thresholds_rejected_by_set_thresholds():
+    env = gym.make("PandaPush-v0").unwrapped
+    with pytest.raises(ValueError, match="distance_threshold"):
+        env.set_thresholds(distance_threshold=-1.0)
+    assert env.distance_threshold == 0.05
+
+
+def test_unknown_task_name():
+    with pytest.raises(gym.error.NameNotFound):
+        gym.make("PandaPsuh-v0")
+    with pytest.raises(ValueError, match="unknown environment 'PandaPsuh-v0'; known: PandaReach-v0"):
+        get_spec("PandaPsuh-v0")
+
+
+def test_physics_divergence_ends_episode_with_flag():
+    env = gym.make("PandaPush-v0")
+    observation, _ = env.reset(seed=0)
+    env.unwrapped.data.qvel[:] = 1e12  # a state MuJoCo cannot integrate
+    observation, reward, terminated, truncated, info = env.step(np.zeros(3, dtype=np.float32))
+    assert info["physics_error"] is True
+    assert truncated and not terminated
+    assert all(np.isfinite(value).all() for value in observation.values())
+    assert reward in (0.0, -1.0)
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(np.zeros(3, dtype=np.float32))
+    _, info = env.reset(seed=1)  # the env recovers
+    assert "physics_error" not in info
+
+
+def test_rgb_array_rendering_shows_goal_marker():
+    env = gym.make("PandaReach-v0", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    image = env.render()
+    assert image.shape == (120, 160, 3) and image.dtype == np.uint8
+    assert image.std() > 10  # a real picture, not a blank buffer
+    env.close()

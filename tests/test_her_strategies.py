@@ -1,0 +1,214 @@
+"""HER goal-selection strategies on a synthetic goal env whose achieved goals encode where they come from.
+
+The achieved goal of state ``s_t`` is ``(env index, episode index, t)``; transition ``t`` of an episode
+therefore has next achieved goal ``(env, episode, t + 1)`` and episode length ``T`` (also observed). The
+buffers are filled through SB3's own rollout collection (an off-policy algorithm that never trains), with
+several envs, episodes of different lengths and a ring buffer that wraps around many times.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import SAC
+from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.her import HerReplayBuffer
+
+from baselines.strategies import (
+    FutureHerReplayBuffer,
+    NextFutureHerReplayBuffer,
+    available_strategies,
+    get_strategy,
+    register_strategy,
+)
+
+N_ENVS = 3
+K = 4
+BUFFER_SIZE = 3 * 40  # 40 transitions per env: a few episodes, overwritten many times by 1500 steps per env
+STEPS_PER_ENV = 1500
+
+
+class TaggedGoalEnv(gym.Env):
+    """Goal env: ``achieved_goal = (env_index, episode_index, step)``, random episode lengths in [2, 9],
+    time-limit truncation only, reward ``-(distance > threshold)``."""
+
+    def __init__(self, env_index: int, threshold: float = 0.5) -> None:
+        self.env_index = env_index
+        self.threshold = threshold
+        goal_space = gym.spaces.Box(-1.0, 1e6, shape=(3,), dtype=np.float32)
+        self.observation_space = gym.spaces.Dict(
+            {
+                "observation": gym.spaces.Box(0.0, 100.0, shape=(1,), dtype=np.float32),
+                "achieved_goal": goal_space,
+                "desired_goal": goal_space,
+            }
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.episode = -1
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        return {
+            "observation": np.array([self.length], dtype=np.float32),
+            "achieved_goal": np.array([self.env_index, self.episode, self.step_count], dtype=np.float32),
+            "desired_goal": np.full(3, -1.0, dtype=np.float32),
+        }
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.episode += 1
+        self.step_count = 0
+        self.length = int(self.np_random.integers(2, 10))
+        return self._obs(), {}
+
+    def step(self, action: np.ndarray):
+        self.step_count += 1
+        obs = self._obs()
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], None))
+        return obs, reward, False, self.step_count >= self.length, {"is_success": reward == 0.0}
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
+        distance = np.linalg.norm(np.asarray(achieved_goal) - np.asarray(desired_goal), axis=-1)
+        return -(distance > self.threshold).astype(np.float32)
+
+
+def filled_buffer(buffer_class: type[HerReplayBuffer], seed: int = 0, **buffer_kwargs: Any) -> HerReplayBuffer:
+    """A buffer of ``buffer_class`` filled by SB3's rollout collection with random actions."""
+    env = DummyVecEnv([lambda i=i: TaggedGoalEnv(i) for i in range(N_ENVS)])
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        buffer_size=BUFFER_SIZE,
+        learning_starts=10**9,
+        replay_buffer_class=buffer_class,
+        replay_buffer_kwargs={"n_sampled_goal": K, **buffer_kwargs},
+        policy_kwargs={"net_arch": [4]},
+        seed=seed,
+        device="cpu",
+    )
+    model.learn(total_timesteps=STEPS_PER_ENV * N_ENVS)
+    assert model.replay_buffer.full  # wrapped around
+    return model.replay_buffer
+
+
+def relabelled(buffer: HerReplayBuffer, batch_size: int, rounds: int, threshold: float = 0.5):
+    """Transition positions ``t``, episode lengths ``T``, relabelled goals and rewards of the virtual part of
+    ``rounds`` minibatches (SB3 puts the real samples first)."""
+    buffer.env.set_attr("threshold", threshold)
+    n_virtual = int(buffer.her_ratio * batch_size)
+    parts: dict[str, list[np.ndarray]] = {"ag": [], "next_ag": [], "goal": [], "T": [], "reward": []}
+    for _ in range(rounds):
+        batch = buffer.sample(batch_size)
+        obs, next_obs = batch.observations, batch.next_observations
+        virtual = slice(batch_size - n_virtual, batch_size)
+        parts["ag"].append(obs["achieved_goal"][virtual].numpy())
+        parts["next_ag"].append(next_obs["achieved_goal"][virtual].numpy())
+        parts["goal"].append(obs["desired_goal"][virtual].numpy())
+        parts["T"].append(obs["observation"][virtual, 0].numpy())
+        parts["reward"].append(batch.rewards[virtual, 0].numpy())
+        assert th.equal(obs["desired_goal"], next_obs["desired_goal"])
+        assert (obs["desired_goal"][: batch_size - n_virtual] == -1).all()  # real samples keep their goal
+    return {key: np.concatenate(value) for key, value in parts.items()}
+
+
+STRATEGIES = ["future", "future_exclude_next", "next_future", "next_future_exclude_next"]
+
+
+@pytest.fixture(scope="module", params=STRATEGIES)
+def samples(request: pytest.FixtureRequest) -> tuple[str, dict[str, np.ndarray]]:
+    strategy = get_strategy(request.param)
+    buffer = filled_buffer(strategy.buffer_class, **strategy.buffer_kwargs)
+    np.random.seed(1)
+    return request.param, relabelled(buffer, batch_size=512, rounds=40)
+
+
+def test_relabelled_goals_come_from_the_same_episode_and_never_from_the_past(samples) -> None:
+    _, s = samples
+    t, goal_step = s["ag"][:, 2], s["goal"][:, 2]
+    np.testing.assert_array_equal(s["goal"][:, :2], s["ag"][:, :2])  # same env index, same episode index
+    assert (goal_step >= t + 1).all() and (goal_step <= s["T"]).all()
+    assert (s["next_ag"][:, 2] == t + 1).all()
+    assert len(np.unique(s["ag"][:, 0])) == N_ENVS
+
+
+def expected_next_probability(strategy: str, t: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """P(relabelled goal = own next achieved goal) for transition ``t`` of an episode of length ``length``."""
+    remaining = length - t  # number of positions j in [t, T)
+    p_future_picks_next = np.where(remaining == 1, 1.0, 0.0) if "exclude_next" in strategy else 1.0 / remaining
+    p_next = 1.0 / K if strategy.startswith("next_future") else 0.0
+    return p_next + (1.0 - p_next) * p_future_picks_next
+
+
+def test_next_goal_share_matches_the_strategy(samples) -> None:
+    strategy, s = samples
+    is_next = s["goal"][:, 2] == s["ag"][:, 2] + 1
+    p = expected_next_probability(strategy, s["ag"][:, 2], s["T"])
+    tolerance = 5.0 * np.sqrt(np.sum(p * (1.0 - p)))  # 5 std of the (Poisson-)binomial count
+    assert abs(is_next.sum() - p.sum()) <= tolerance  # exact (zero variance) for future_exclude_next
+    if strategy == "next_future_exclude_next":  # away from episode ends the next share is exactly 1/k
+        inner = s["ag"][:, 2] < s["T"] - 1
+        n = inner.sum()
+        assert abs(is_next[inner].sum() - n / K) < 5.0 * np.sqrt(n * (1 / K) * (1 - 1 / K))
+
+
+@pytest.mark.parametrize("threshold", [0.0, 1e-9, 1e-3, 0.5])
+def test_next_relabelled_rewards_are_zero_at_any_threshold(threshold: float) -> None:
+    buffer = filled_buffer(NextFutureHerReplayBuffer, exclude_next=True)
+    np.random.seed(2)
+    s = relabelled(buffer, batch_size=256, rounds=5, threshold=threshold)
+    is_next = s["goal"][:, 2] == s["ag"][:, 2] + 1
+    assert is_next.sum() > 200
+    assert (s["reward"][is_next] == 0.0).all()
+    assert (s["reward"][~is_next] == -1.0).all()  # other relabels are at least one step away
+
+
+def test_exclude_next_never_picks_next_except_for_an_episode_last_transition() -> None:
+    buffer = filled_buffer(FutureHerReplayBuffer, exclude_next=True)
+    np.random.seed(3)
+    s = relabelled(buffer, batch_size=512, rounds=10)
+    t, goal_step, last = s["ag"][:, 2], s["goal"][:, 2], s["ag"][:, 2] == s["T"] - 1
+    assert last.any() and (~last).any()
+    assert (goal_step[~last] >= t[~last] + 2).all()
+    assert (goal_step[last] == t[last] + 1).all()  # forced: the episode ends at s_{t+1}
+
+
+def test_future_is_sb3_future_bit_for_bit() -> None:
+    ours = filled_buffer(FutureHerReplayBuffer)
+    sb3 = filled_buffer(HerReplayBuffer, goal_selection_strategy="future")
+    for buffer in (ours, sb3):
+        np.random.seed(4)
+        buffer.samples = [buffer.sample(256) for _ in range(3)]
+    for mine, reference in zip(ours.samples, sb3.samples, strict=True):
+        for key in mine.observations:
+            assert th.equal(mine.observations[key], reference.observations[key])
+        assert th.equal(mine.rewards, reference.rewards)
+
+
+def test_registry_lists_builtins_and_rejects_unknown_names() -> None:
+    assert set(STRATEGIES) <= set(available_strategies())
+    with pytest.raises(ValueError, match="unknown HER strategy 'nope'.*future.*next_future"):
+        get_strategy("nope")
+    with pytest.raises(TypeError):
+        register_strategy("not_a_buffer")(dict)
+    with pytest.raises(ValueError, match="already registered"):
+        register_strategy("future")(NextFutureHerReplayBuffer)
+    assert get_strategy("next_future_exclude_next").replay_buffer_kwargs(3) == {
+        "n_sampled_goal": 3,
+        "exclude_next": True,
+    }
+
+
+def test_a_registered_custom_strategy_is_used_by_sb3() -> None:
+    @register_strategy("test_final")
+    class FinalHerReplayBuffer(FutureHerReplayBuffer):
+        def _goal_positions(self, current: np.ndarray, ep_length: np.ndarray) -> np.ndarray:
+            return ep_length - 1
+
+    register_strategy("test_final")(FinalHerReplayBuffer)  # re-registering the same thing is a no-op
+    buffer = filled_buffer(get_strategy("test_final").buffer_class)
+    np.random.seed(5)
+    s = relabelled(buffer, batch_size=256, rounds=2)
+    np.testing.assert_array_equal(s["goal"][:, 2], s["T"])
