@@ -3,8 +3,8 @@
 The URDF gives kinematics, inertias, joint ranges and effort/velocity limits. Everything MuJoCo needs beyond
 that is added here, in one place, with the reason for each value:
 
-* position actuators on the seven arm joints, with gains close to the stiffness of Franka's joint impedance
-  controller and force limits equal to the URDF efforts (87 N m for joints 1-4, 12 N m for joints 5-7);
+* position actuators on the seven arm joints, with stiffness close to Franka's joint impedance controller
+  (damping chosen for 25 Hz setpoint tracking) and force limits equal to the URDF efforts (87 N m for joints 1-4, 12 N m for joints 5-7);
 * gravity compensation on every robot body (``gravcomp=1``), so that a still arm holds its pose to well
   under a millimetre instead of sagging under the position servo;
 * joint armature and damping, which keep the 2 ms explicit-contact simulation stable;
@@ -39,9 +39,11 @@ HOME_ARM_QPOS = np.array([0.0, 0.25, 0.0, -2.2, 0.0, 2.45, np.pi / 4])
 #: Largest distance between the fingertips (each finger travels 4 cm).
 MAX_FINGER_OPENING = 0.08
 
-# Position-servo stiffness (N m / rad) and damping (N m s / rad) of the arm actuators.
+# Position-servo stiffness (N m / rad) and damping (N m s / rad) of the arm actuators. kv = kp / 20 tracks
+# a 25 Hz setpoint about twice as fast as kp / 10 (the TCP covers 5 cm steps in one control period
+# instead of two) while keeping the arm stable; less damping lets pushes kick objects away.
 ARM_KP = np.array([4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0])
-ARM_KV = np.array([450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 200.0])
+ARM_KV = ARM_KP / 20.0
 ARM_ARMATURE = 0.1
 ARM_DAMPING = 1.0
 # Finger servo: 2000 N/m drives a finger across its 4 cm travel in about 0.1 s; 70 N caps the squeeze.

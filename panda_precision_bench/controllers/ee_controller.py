@@ -64,8 +64,8 @@ class EndEffectorController:
         workspace: box the TCP target is clipped to.
         max_lead: largest difference, per joint in radians, kept between the commanded and the measured arm
             configuration before each IK step (after it, the command leads by at most one more step of
-            joint velocity). Free motion at full speed (5 cm per 40 ms step) lags by up to 0.17 rad, so
-            0.2 rad never slows it, while a blocked arm's command cannot run away.
+            joint velocity). Free motion at full speed (5 cm per 40 ms step) lags by less than 0.07 rad,
+            so 0.2 rad never slows it, while a blocked arm's command cannot run away.
         solver: QP solver name for qpsolvers; daqp is the fastest measured here.
     """
 

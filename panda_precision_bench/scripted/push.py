@@ -12,18 +12,25 @@ from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
 class PushOracle:
     """Closed-loop pushing with the closed fingers.
 
-    The pusher stands behind the cube on the line from the goal through the cube. When it is off that line
-    it lifts over the cube and comes down behind it; on the line it pushes the cube forward by the remaining
-    distance, slowing down near the goal so that the cube does not slide past.
+    The pusher works from behind the cube on the line from the goal through the cube. Off that line it lifts
+    over the cube, moves above the point behind it and comes down; on the line it moves forward by a
+    fraction of the cube's remaining distance (all of it far from the goal, ``approach_gain`` of it near the
+    goal, so that the cube does not slide past), steering back onto the line as it goes.
     """
 
-    #: Height of the TCP while pushing (cube centre) and while passing over the cube.
+    #: TCP height while pushing (the cube's centre) and while passing over the cube.
     push_height = CUBE_HALF_SIZE
     travel_height = 0.075
-    #: Distance from the cube centre to the TCP when the pads touch the cube face.
+    #: Distance from the cube centre to the TCP where the pads touch the cube's face (19-35 mm by direction).
     contact_offset = CUBE_HALF_SIZE + 0.012
-    #: Largest sideways error, in metres, tolerated while pushing.
-    lateral_tolerance = 0.008
+    #: Sideways error, in metres, up to which the pusher keeps pushing and corrects on the way.
+    lateral_tolerance = 0.02
+    #: Horizontal error, in metres, at which the pusher may come down behind the cube.
+    arrival_tolerance = 0.004
+    #: Share of the remaining distance covered per step within 2 cm of the goal.
+    approach_gain = 0.6
+    #: Largest pusher advance per step (a full action).
+    max_push_step = 0.05
 
     def __init__(self, env: PandaGoalEnv) -> None:
         self.env = env
@@ -34,26 +41,26 @@ class PushOracle:
         goal = np.asarray(observation["desired_goal"], dtype=float)
         hand = env.robot.tcp_position
         to_goal = goal[:2] - cube[:2]
-        distance = np.linalg.norm(to_goal)
+        distance = float(np.linalg.norm(to_goal))
         if distance < 1e-3:
-            return move_action(env, np.array([*hand[:2], self.push_height]))
+            return np.zeros(3)
         direction = to_goal / distance
-        behind = cube[:2] - direction * (self.contact_offset + 0.01)
         relative = hand[:2] - cube[:2]
-        along = relative @ direction  # negative when the hand is behind the cube
+        along = float(relative @ direction)  # negative behind the cube
         lateral = relative - along * direction
-        on_line = np.linalg.norm(lateral) < self.lateral_tolerance and along < -self.contact_offset + 0.01
-        if on_line:
-            if hand[2] > self.push_height + 0.01:
-                return move_action(env, np.array([*hand[:2], self.push_height]))
-            # Push the cube on by the remaining distance, correcting drift off the line.
-            push_to = cube[:2] - direction * self.contact_offset + direction * distance - lateral
-            speed = float(np.clip(distance / 0.05, 0.15, 1.0))
-            return move_action(env, np.array([*push_to, self.push_height]), speed)
-        near_cube = np.linalg.norm(relative) < self.contact_offset + 0.03
-        if near_cube and hand[2] < self.travel_height - 0.01 and along > -self.contact_offset:
-            return move_action(env, np.array([*hand[:2], self.travel_height]))
-        if np.linalg.norm(hand[:2] - behind) > 0.01:
-            height = self.travel_height if np.linalg.norm(relative) < 0.08 else self.push_height
-            return move_action(env, np.array([*behind, max(height, hand[2] if near_cube else height)]))
-        return move_action(env, np.array([*behind, self.push_height]))
+        low = hand[2] < self.push_height + 0.015
+        behind = along < -(self.contact_offset - 0.012)
+        if low and behind and np.linalg.norm(lateral) < self.lateral_tolerance:
+            step = min(self.max_push_step, distance if distance > 0.02 else self.approach_gain * distance)
+            target = hand[:2] + direction * step - lateral
+            return move_action(env, np.array([*target, self.push_height]))
+        start = cube[:2] - direction * (self.contact_offset + 0.006)
+        clear_of_cube = np.linalg.norm(relative) > self.contact_offset + 0.025
+        if low and not clear_of_cube:
+            return move_action(env, np.array([*hand[:2], self.travel_height]))  # lift off the cube first
+        if np.linalg.norm(hand[:2] - start) > self.arrival_tolerance:
+            height = self.push_height if clear_of_cube and low else max(self.travel_height, self.push_height)
+            if clear_of_cube and not low:
+                height = hand[2]  # keep the height, descend once above the start point
+            return move_action(env, np.array([*start, height]))
+        return move_action(env, np.array([*start, self.push_height]))
