@@ -39,7 +39,11 @@ OBSERVATION_BOUND = 100.0
 _MAX_GOAL_RESAMPLES = 1000
 _INSTABILITY_WARNINGS = [
     int(warning)
-    for warning in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+    for warning in (
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADQACC,
+    )
 ]
 
 
@@ -179,18 +183,25 @@ class PandaGoalEnv(GoalEnv):
 
     # -- goal env API -----------------------------------------------------------------------------------
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
-        """Reward for any leading batch shape of goals; ``info`` is not used."""
-        achieved_goal, desired_goal = np.asarray(achieved_goal), np.asarray(desired_goal)
+        """Reward for any leading batch shape of goals; ``info`` is not used. ``step`` computes its reward
+        through the same two functions, so both agree exactly."""
+        return self._reward(*self._evaluate(np.asarray(achieved_goal), np.asarray(desired_goal)))
+
+    def _evaluate(
+        self, achieved: np.ndarray, desired: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """Distance, angle (``None`` for position goals) and success, over any leading axes."""
+        distance = self.goal_layout.position_distance(achieved, desired)
+        angle = self.goal_layout.rotation_angle(achieved, desired)
+        success = self.goal_layout.within(distance, angle, self.distance_threshold, self.rotation_threshold)
+        return distance, angle, success
+
+    def _reward(self, distance: np.ndarray, angle: np.ndarray | None, success: np.ndarray) -> np.ndarray:
         if self.reward_type == "sparse":
-            success = self.goal_layout.is_success(
-                achieved_goal, desired_goal, self.distance_threshold, self.rotation_threshold
-            )
-            return success.astype(np.float32) - 1.0
-        distance = self.goal_layout.position_distance(achieved_goal, desired_goal)
-        angle = self.goal_layout.rotation_angle(achieved_goal, desired_goal)
+            return np.asarray(success, dtype=np.float32) - np.float32(1.0)
         if angle is not None:
             distance = distance + angle * (self.distance_threshold / self.rotation_threshold)
-        return (-distance).astype(np.float32)
+        return np.asarray(-distance, dtype=np.float32)
 
     def compute_terminated(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
         if not self.terminate_on_success:
@@ -210,7 +221,7 @@ class PandaGoalEnv(GoalEnv):
         observation = self._get_obs()
         if self.render_mode == "human":
             self.render()
-        return observation, self._info(observation)
+        return observation, self._outcome(observation)[1]
 
     def _reset_physics(self, rng: np.random.Generator) -> None:
         self._physics_error = False
@@ -253,22 +264,11 @@ class PandaGoalEnv(GoalEnv):
 
         if self._physics_failed():
             self._physics_error = True
-            info = self._info(self._observation)
+            reward, info = self._outcome(self._observation)
             info["physics_error"] = True
-            return (
-                self._observation,
-                float(
-                    self.compute_reward(
-                        self._observation["achieved_goal"], self._observation["desired_goal"], None
-                    )
-                ),
-                False,
-                True,
-                info,
-            )
+            return self._observation, reward, False, True, info
         observation = self._get_obs()
-        info = self._info(observation)
-        reward = float(self.compute_reward(observation["achieved_goal"], observation["desired_goal"], info))
+        reward, info = self._outcome(observation)
         terminated = self.terminate_on_success and info["is_success"]
         if self.render_mode == "human":
             self.render()
@@ -301,15 +301,13 @@ class PandaGoalEnv(GoalEnv):
         }
         return self._observation
 
-    def _info(self, observation: dict[str, np.ndarray]) -> dict[str, Any]:
-        achieved, desired = observation["achieved_goal"], observation["desired_goal"]
-        distance = self.goal_layout.position_distance(achieved, desired)
-        angle = self.goal_layout.rotation_angle(achieved, desired)
-        success = self.goal_layout.within(distance, angle, self.distance_threshold, self.rotation_threshold)
+    def _outcome(self, observation: dict[str, np.ndarray]) -> tuple[float, dict[str, Any]]:
+        """Reward and info of an observation."""
+        distance, angle, success = self._evaluate(observation["achieved_goal"], observation["desired_goal"])
         info: dict[str, Any] = {"is_success": bool(success), "distance": float(distance)}
         if angle is not None:
             info["angle"] = float(angle)
-        return info
+        return float(self._reward(distance, angle, success)), info
 
     # -- rendering -------------------------------------------------------------------------------------
     def render(self):

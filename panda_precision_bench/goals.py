@@ -24,6 +24,8 @@ def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
 def canonical_quaternion(quaternion: np.ndarray) -> np.ndarray:
     """The same unit quaternion with ``w >= 0``, so that each rotation is observed with one sign."""
     quaternion = np.asarray(quaternion, dtype=float)
+    if quaternion.ndim == 1:  # the per-step case, without np.where's overhead
+        return -quaternion if quaternion[0] < 0 else quaternion.copy()
     return np.where(quaternion[..., :1] < 0, -quaternion, quaternion)
 
 
@@ -43,7 +45,7 @@ class GoalLayout:
         n = 3 * self.n_positions
         shape = achieved.shape[:-1] + (self.n_positions, 3)
         difference = (achieved[..., :n] - desired[..., :n]).reshape(shape)
-        return np.linalg.norm(difference, axis=-1).max(axis=-1)
+        return np.sqrt(np.square(difference).sum(axis=-1)).max(axis=-1)
 
     def rotation_angle(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray | None:
         """Geodesic angle between achieved and desired orientation, ``None`` for position-only goals."""

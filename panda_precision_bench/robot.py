@@ -4,7 +4,8 @@ The URDF gives kinematics, inertias, joint ranges and effort/velocity limits. Ev
 that is added here, in one place, with the reason for each value:
 
 * position actuators on the seven arm joints, with stiffness close to Franka's joint impedance controller
-  (damping chosen for 25 Hz setpoint tracking) and force limits equal to the URDF efforts (87 N m for joints 1-4, 12 N m for joints 5-7);
+  (damping chosen for 25 Hz setpoint tracking) and force limits equal to the URDF efforts (87 N m for
+  joints 1-4, 12 N m for joints 5-7);
 * gravity compensation on every robot body (``gravcomp=1``), so that a still arm holds its pose to well
   under a millimetre instead of sagging under the position servo;
 * joint armature and damping, which keep the 2 ms explicit-contact simulation stable;

@@ -81,7 +81,9 @@ def test_targets_are_clipped_to_the_workspace(env):
     assert env.robot.tcp_position[2] == pytest.approx(workspace.high[2], abs=1e-3)
     _run_controller(env, (0.0, 0.0, -2.0), 0.0, steps=60)
     assert env.robot.tcp_position[2] == pytest.approx(workspace.low[2], abs=1e-3)
-    np.testing.assert_array_equal(workspace.clip(np.array([9.0, -9.0, -9.0])), [workspace.high[0], *workspace.low[1:]])
+    np.testing.assert_array_equal(
+        workspace.clip(np.array([9.0, -9.0, -9.0])), [workspace.high[0], *workspace.low[1:]]
+    )
 
 
 def test_workspace_validation():

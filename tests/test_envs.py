@@ -182,12 +182,13 @@ def test_terminate_on_success_option():
     env = gym.make("PandaReach-v0", terminate_on_success=True)
     policy = scripted_policy(env)
     observation, _ = env.reset(seed=0)
-    for step in range(50):
+    steps = 0
+    terminated = truncated = False
+    while not (terminated or truncated):
         observation, reward, terminated, truncated, info = env.step(policy(observation))
-        if terminated:
-            assert info["is_success"] and reward == 0.0
-            break
-    assert terminated and step < 49
+        steps += 1
+    assert terminated and not truncated and steps < 50
+    assert info["is_success"] and reward == 0.0
     # By default an episode runs to its time limit even when solved (HER needs that).
     env = gym.make("PandaReach-v0")
     policy = scripted_policy(env)
