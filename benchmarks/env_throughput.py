@@ -6,7 +6,8 @@ so that machine noise hits all alike:
 * ``env``: ``gymnasium.make(ID)`` stepped with seeded random actions, resets included;
 * ``physics``: the same model replaying the very controls that the env run produced, 20 ``mj_step`` per env
   step and the same episode starts, with nothing else: the most any env on this model can reach;
-* ``panda-gym``: the panda-gym v3 env of the same task where there is one and panda-gym is installed.
+* ``panda-gym``: the panda-gym v3 env of the same task where there is one and panda-gym is installed;
+* ``make``: the time ``gymnasium.make(ID)`` takes (model built from the URDF, compiled, controller set up).
 
 It prints the median steps/s of each and the ratios env/physics and env/panda-gym.
 
@@ -74,6 +75,13 @@ def time_env(env_id: str, steps: int, seed: int, record: Recording | None = None
     return steps / elapsed
 
 
+def time_make(env_id: str) -> float:
+    """Seconds to build the env."""
+    start = time.perf_counter()
+    gym.make(env_id).close()
+    return time.perf_counter() - start
+
+
 def time_physics(env_id: str, recording: Recording) -> float:
     """Steps per second of the bare physics replaying ``recording`` on the env's own model."""
     base = gym.make(env_id).unwrapped
@@ -111,12 +119,13 @@ def main() -> None:
 
     env_ids = args.env or list(TASKS)
     samples: dict[str, dict[str, list[float]]] = {
-        env_id: {"env": [], "physics": [], "panda-gym": []} for env_id in env_ids
+        env_id: {"env": [], "physics": [], "panda-gym": [], "make": []} for env_id in env_ids
     }
     failures: dict[str, str] = {}
     with tqdm(total=len(env_ids) * args.rounds, desc="measuring", unit="env") as progress:
         for round_index in range(args.rounds):
             for env_id in env_ids:
+                samples[env_id]["make"].append(time_make(env_id))
                 recording = Recording()
                 samples[env_id]["env"].append(time_env(env_id, args.steps, args.seed + round_index, recording))
                 samples[env_id]["physics"].append(time_physics(env_id, recording))
@@ -131,8 +140,11 @@ def main() -> None:
     print(
         f"\nmedian of {args.rounds} interleaved rounds of {args.steps} steps (random actions, resets included)\n"
     )
-    print("| env | env steps/s | physics limit steps/s | env / physics | panda-gym v3 steps/s | env / panda-gym |")
-    print("|---|---|---|---|---|---|")
+    print(
+        "| env | env steps/s | physics limit steps/s | env / physics | panda-gym v3 steps/s | env / panda-gym "
+        "| make (ms) |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for env_id in env_ids:
         env_rate = statistics.median(samples[env_id]["env"])
         physics_rate = statistics.median(samples[env_id]["physics"])
@@ -143,7 +155,10 @@ def main() -> None:
         else:
             other, ratio = failures.get(env_id, "-" if env_id not in PANDA_GYM_IDS else "skipped"), "-"
         share = env_rate / physics_rate
-        print(f"| {env_id} | {env_rate:.0f} | {physics_rate:.0f} | {share:.0%} | {other} | {ratio} |")
+        make_ms = 1000 * statistics.median(samples[env_id]["make"])
+        print(
+            f"| {env_id} | {env_rate:.0f} | {physics_rate:.0f} | {share:.0%} | {other} | {ratio} | {make_ms:.0f} |"
+        )
 
 
 if __name__ == "__main__":

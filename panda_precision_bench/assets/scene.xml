@@ -10,7 +10,7 @@
   <asset>
     <texture name="floor" type="2d" builtin="checker" rgb1="0.82 0.82 0.82" rgb2="0.72 0.72 0.72" width="256" height="256"/>
     <material name="floor" texture="floor" texrepeat="6 6"/>
-    <material name="table" rgba="0.93 0.93 0.90 1"/>
+    <material name="table" rgba="0.62 0.55 0.47 1"/>
   </asset>
   <worldbody>
     <light pos="0 -0.5 2.5" dir="0 0.2 -1" directional="true" castshadow="false"/>
@@ -18,7 +18,7 @@
     <body name="table" pos="0 0 -0.2">
       <geom name="table_top" type="box" size="0.75 0.5 0.2" material="table" friction="0.6 0.005 0.0001"/>
     </body>
-    <camera name="front" pos="0.85 0 0.55" xyaxes="0 1 0 -0.55 0 0.835" fovy="55"/>
-    <camera name="side" pos="0.1 -1.15 0.65" xyaxes="1 0 0 0 0.5 0.866" fovy="55"/>
+    <camera name="front" pos="0.85 -1.0 0.8" xyaxes="0.690 0.724 0 -0.307 0.293 0.905" fovy="45"/>
+    <camera name="side" pos="-0.2 -1.1 0.55" xyaxes="0.996 -0.091 0 0.037 0.411 0.911" fovy="55"/>
   </worldbody>
 </mujoco>

@@ -29,6 +29,8 @@ class PushOracle:
     arrival_tolerance = 0.004
     #: Share of the remaining distance covered per step within 2 cm of the goal.
     approach_gain = 0.6
+    #: Share of the distance threshold within which the pusher stands still.
+    hold_fraction = 0.5
     #: Largest pusher advance per step (a full action).
     max_push_step = 0.05
 
@@ -42,8 +44,8 @@ class PushOracle:
         hand = env.robot.tcp_position
         to_goal = goal[:2] - cube[:2]
         distance = float(np.linalg.norm(to_goal))
-        if distance < 1e-3:
-            return np.zeros(3)
+        if distance < self.hold_fraction * env.distance_threshold:
+            return np.zeros(3)  # close enough at this precision: stop before nudging the cube past the goal
         direction = to_goal / distance
         relative = hand[:2] - cube[:2]
         along = float(relative @ direction)  # negative behind the cube
