@@ -89,3 +89,12 @@ def test_targets_are_clipped_to_the_workspace(env):
 def test_workspace_validation():
     with pytest.raises(ValueError, match="workspace"):
         Workspace(low=(0.0, 0.0, 0.5), high=(1.0, 1.0, 0.1))
+
+
+@pytest.mark.parametrize("yaw", [-1.5, -0.3, 0.0, 0.7, 1.5])
+def test_downward_pose_matches_the_rotation_matrix(yaw):
+    from panda_precision_bench.controllers.ee_controller import downward_pose
+
+    pose = downward_pose(np.array([0.1, 0.2, 0.3]), yaw)
+    np.testing.assert_allclose(pose.rotation().as_matrix(), downward_rotation(yaw), atol=1e-12)
+    np.testing.assert_allclose(pose.translation(), [0.1, 0.2, 0.3])

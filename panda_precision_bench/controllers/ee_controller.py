@@ -29,6 +29,13 @@ def downward_rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _DOWN
 
 
+def downward_pose(position: np.ndarray, yaw: float) -> mink.SE3:
+    """TCP pose at ``position`` pointing down at ``yaw``: the quaternion of Rz(yaw) @ Rx(pi) is
+    (0, cos(yaw/2), sin(yaw/2), 0), written out because building it from the matrix costs a tenth of a solve."""
+    half = 0.5 * yaw
+    return mink.SE3(np.array([0.0, np.cos(half), np.sin(half), 0.0, *position]))
+
+
 @dataclass(frozen=True)
 class Workspace:
     """Axis-aligned box (world frame, metres) that TCP targets are clipped to.
@@ -111,10 +118,7 @@ class EndEffectorController:
         np.clip(lead, -self.max_lead, self.max_lead, out=lead)
         self._command[:] = measured_arm_qpos + lead
         self.configuration.update(self._command)
-        target = mink.SE3.from_rotation_and_translation(
-            mink.SO3.from_matrix(downward_rotation(target_yaw)), self.workspace.clip(target_position)
-        )
-        self._frame_task.set_target(target)
+        self._frame_task.set_target(downward_pose(self.workspace.clip(target_position), target_yaw))
         velocity = mink.solve_ik(
             self.configuration,
             self._tasks,
