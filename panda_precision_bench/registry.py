@@ -12,7 +12,18 @@ import gymnasium as gym
 
 from panda_precision_bench.env import action_size, robot_observation_size
 from panda_precision_bench.precision import PRECISION_PRESETS, Precision
-from panda_precision_bench.tasks import PushTask, ReachTask, Task
+from panda_precision_bench.tasks import (
+    FlipTask,
+    PickAndPlaceRotateTask,
+    PickAndPlaceTask,
+    PushAndBalanceTask,
+    PushAndRotateTask,
+    PushTask,
+    ReachTask,
+    SlideTask,
+    StackTask,
+    Task,
+)
 from panda_precision_bench.tasks.objects import OBJECT_STATE_SIZE
 
 ENTRY_POINT = "panda_precision_bench.env:PandaGoalEnv"
@@ -62,6 +73,56 @@ TASKS: dict[str, TaskSpec] = {
     for spec in (
         TaskSpec("PandaReach-v0", ReachTask, 50, 0, "move the TCP to a point above the table (sanity task)"),
         TaskSpec("PandaPush-v0", PushTask, 50, 1, "push a 4 cm cube to a goal on the table, gripper closed"),
+        TaskSpec(
+            "PandaPickAndPlace-v0",
+            PickAndPlaceTask,
+            50,
+            1,
+            "grasp a 4 cm cube, bring it to a goal on the table or in the air",
+        ),
+        TaskSpec("PandaStack-v0", StackTask, 100, 2, "stack a green cube on a red one at a spot on the table"),
+        TaskSpec(
+            "PandaPickAndPlaceRotate-v0",
+            PickAndPlaceRotateTask,
+            50,
+            1,
+            "pick and place a cube at a goal position and yaw, hand yaw controlled",
+        ),
+        # 100 steps: the oracle strikes by step 25 and the puck glides for up to 2 s (50 steps); it rests on the
+        # goal at step 66 (median, 5 mm), 88 at most.
+        TaskSpec(
+            "PandaSlide-v0",
+            SlideTask,
+            100,
+            1,
+            "strike a puck over a slippery table to rest at a goal beyond reach, gripper closed",
+        ),
+        # 150 steps: pushing turns the cube only 6-12 rad per metre; the oracle's first success (5 cm) comes at
+        # step 60-85 (median), 130 (90th percentile).
+        TaskSpec(
+            "PandaPushAndRotate-v0",
+            PushAndRotateTask,
+            150,
+            1,
+            "push a 4 cm cube to a goal position and yaw on the table, gripper closed",
+        ),
+        # 100 steps: the oracle reaches the goal at step 50 (median), 75 (90th percentile), then holds it there.
+        TaskSpec(
+            "PandaPushAndBalance-v0",
+            PushAndBalanceTask,
+            100,
+            1,
+            "push a 4 cm cube up a 45 degree slope to a goal on it and hold it there, gripper closed",
+        ),
+        # 300 steps: up to two tips, then PushAndRotate's pushing; the oracle's first success (5 cm) comes at
+        # step 140 (median), 240 (90th percentile).
+        TaskSpec(
+            "PandaFlip-v0",
+            FlipTask,
+            300,
+            1,
+            "tip a cube with coloured faces over to a goal face up, position and yaw",
+        ),
     )
 }
 

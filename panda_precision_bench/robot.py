@@ -9,8 +9,10 @@ that is added here, in one place, with the reason for each value:
 * gravity compensation on every robot body (``gravcomp=1``), so that a still arm holds its pose to well
   under a millimetre instead of sagging under the position servo;
 * joint armature and damping, which keep the 2 ms explicit-contact simulation stable;
-* one position actuator driving both fingers, coupled by the URDF ``mimic`` (compiled to an equality), with
-  a 70 N force limit (the Franka Hand's continuous grasp force) and high-friction fingertip pads;
+* one position actuator driving both fingers, coupled by the URDF ``mimic`` (compiled to a stiff equality),
+  with a 70 N force limit (the Franka Hand's continuous grasp force) and high-friction fingertip pads, named
+  ``<finger>_pad<i>`` so that grasping tasks can make their contacts with objects stiffer
+  (:data:`FINGER_GRASP_SOLREF`, :data:`FINGER_GRASP_SOLREFFRICTION`);
 * a ``tcp`` site between the fingertips (the URDF's ``panda_hand_tcp`` frame, 10.34 cm below the hand).
 """
 
@@ -29,6 +31,7 @@ from panda_precision_bench.assets import panda_description_dir
 ROBOT_PREFIX = "robot/"
 ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
+FINGER_BODIES = ("panda_leftfinger", "panda_rightfinger")
 TCP_SITE = "tcp"
 HAND_BODY = "panda_hand"
 FINGER_ACTUATOR = "fingers"
@@ -53,6 +56,20 @@ FINGER_KV = 60.0
 FINGER_FORCE_LIMIT = 70.0
 # Fingertip pads: rubber on plastic, with torsional friction so that a grasped cube does not spin.
 FINGER_PAD_FRICTION = (1.5, 0.02, 0.0002)
+# Contacts of the pads with a grasped object resolve in 4 ms, twice the 2 ms timestep (the stiffest MuJoCo's
+# refsafe allows), instead of MuJoCo's default 20 ms: with 20 ms a closing finger sinks up to 1 cm into a
+# cube and a cube carried at full speed creeps out of the grasp (friction is velocity-level, so creep scales
+# with the time constant). Grasping tasks set it on explicit pad-object contact pairs; pushing keeps the
+# default, with which the push oracle was tuned (stiff pads kick a pushed cube away: 95% -> 61% at 2 cm).
+FINGER_GRASP_SOLREF = (0.004, 1.0)
+# Their friction, in MuJoCo's direct form (-stiffness, -damping; friction only uses the damping): 800 /s,
+# 1.6 times what the 4 ms time constant gives, corrects slip faster and cuts the creep of a cube carried at
+# full speed for 2 s from 6.9 to 4.5 mm. The correction per 2 ms step stays below 2 (1.7), where it would
+# start to oscillate.
+FINGER_GRASP_SOLREFFRICTION = (-1.0, -800.0)
+# The mimic equality resolves in 4 ms too: with the default 20 ms the grip force alone holds the fingers
+# 2 cm out of symmetry, so that a grasped cube sits 1 cm off the TCP.
+FINGER_COUPLING_SOLREF = (0.004, 1.0)
 
 
 @dataclass(frozen=True)
@@ -117,8 +134,9 @@ def build_panda_spec() -> mujoco.MjSpec:
             geom.contype, geom.conaffinity = 1, 0
             geom.rgba = [0.95, 0.95, 0.95, 1.0] if "finger" not in body.name else [0.25, 0.25, 0.25, 1.0]
             geom.group = 1
-    for name in ("panda_leftfinger", "panda_rightfinger"):
-        for geom in spec.body(name).geoms:
+    for name in FINGER_BODIES:
+        for index, geom in enumerate(spec.body(name).geoms):
+            geom.name = f"{name}_pad{index}"
             geom.friction = FINGER_PAD_FRICTION
             geom.condim = 4
             geom.priority = 1  # the pad's friction wins over the object's
@@ -135,6 +153,8 @@ def build_panda_spec() -> mujoco.MjSpec:
         actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     for name in FINGER_JOINTS:
         spec.joint(name).armature = 0.01
+    for equality in spec.equalities:  # the finger mimic is the URDF's only equality
+        equality.solref = FINGER_COUPLING_SOLREF
     fingers = spec.add_actuator(name=FINGER_ACTUATOR, target=FINGER_JOINTS[0])
     fingers.trntype = mujoco.mjtTrn.mjTRN_JOINT
     fingers.set_to_position(kp=FINGER_KP, kv=FINGER_KV)
@@ -153,7 +173,7 @@ def build_ik_model() -> mujoco.MjModel:
     IK targets are world positions."""
     spec = build_panda_spec()
     spec.body("panda_link0").pos = ROBOT_BASE_POSITION
-    for name in ("panda_leftfinger", "panda_rightfinger"):
+    for name in FINGER_BODIES:
         spec.delete(spec.body(name))
     return spec.compile()
 

@@ -11,13 +11,37 @@ from collections.abc import Callable
 
 from panda_precision_bench.env import PandaGoalEnv
 from panda_precision_bench.scripted.common import Policy
+from panda_precision_bench.scripted.flip import FlipOracle
+from panda_precision_bench.scripted.pick import PickAndPlaceOracle, PickAndPlaceRotateOracle
 from panda_precision_bench.scripted.push import PushOracle
+from panda_precision_bench.scripted.push_and_balance import PushAndBalanceOracle
+from panda_precision_bench.scripted.push_and_rotate import PushAndRotateOracle
 from panda_precision_bench.scripted.reach import ReachOracle
-from panda_precision_bench.tasks import PushTask, ReachTask, Task
+from panda_precision_bench.scripted.slide import SlideOracle
+from panda_precision_bench.scripted.stack import StackOracle
+from panda_precision_bench.tasks import (
+    FlipTask,
+    PickAndPlaceRotateTask,
+    PickAndPlaceTask,
+    PushAndBalanceTask,
+    PushAndRotateTask,
+    PushTask,
+    ReachTask,
+    SlideTask,
+    StackTask,
+    Task,
+)
 
 ORACLES: dict[type[Task], Callable[[PandaGoalEnv], Policy]] = {
     ReachTask: ReachOracle,
     PushTask: PushOracle,
+    PickAndPlaceTask: PickAndPlaceOracle,
+    StackTask: StackOracle,
+    PickAndPlaceRotateTask: PickAndPlaceRotateOracle,
+    SlideTask: SlideOracle,
+    PushAndRotateTask: PushAndRotateOracle,
+    PushAndBalanceTask: PushAndBalanceOracle,
+    FlipTask: FlipOracle,
 }
 
 

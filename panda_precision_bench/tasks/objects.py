@@ -36,6 +36,40 @@ def add_free_box(
     return body
 
 
+#: Colours of the tiles that tell a cube's faces apart, for the faces +x, -x, +y, -y, +z, -z.
+FACE_TILE_RGB = (
+    (0.9, 0.1, 0.1),
+    (0.1, 0.7, 0.2),
+    (0.95, 0.8, 0.1),
+    (0.6, 0.2, 0.8),
+    (1.0, 1.0, 1.0),
+    (0.1, 0.1, 0.1),
+)
+
+
+def add_face_tiles(
+    body: mujoco.MjsBody,
+    faces: range | tuple[int, ...] = range(6),
+    alpha: float = 1.0,
+    half_size: float = CUBE_HALF_SIZE,
+) -> None:
+    """Thin coloured tiles on faces of the cube ``body`` (indices into :data:`FACE_TILE_RGB`), so that
+    renders show its orientation. They are massless and never collide: they change nothing physical."""
+    for face in faces:
+        axis, sign = face // 2, 1.0 if face % 2 == 0 else -1.0
+        size, pos = [0.6 * half_size] * 3, [0.0, 0.0, 0.0]
+        size[axis], pos[axis] = 0.0005, sign * (half_size + 0.0005)
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=size,
+            pos=pos,
+            rgba=[*FACE_TILE_RGB[face], alpha],
+            contype=0,
+            conaffinity=0,
+            density=0.0,
+        )
+
+
 def goal_marker_name(index: int) -> str:
     """Name of the marker body of the ``index``-th goal position."""
     return f"goal_{index}"

@@ -12,6 +12,16 @@ from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, FreeBody, add_fr
 SAMPLE_HALF_RANGE = 0.15
 
 
+def table_point(
+    rng: np.random.Generator,
+    height: float,
+    low: tuple[float, float] = (-SAMPLE_HALF_RANGE, -SAMPLE_HALF_RANGE),
+    high: tuple[float, float] = (SAMPLE_HALF_RANGE, SAMPLE_HALF_RANGE),
+) -> np.ndarray:
+    """A point ``height`` above the table top, uniform over the rectangle ``low``-``high`` (x, y)."""
+    return np.array([*rng.uniform(low, high), height])
+
+
 class PushTask(Task):
     """Cube and goal uniform in +-15 cm around the table centre, on the table; goal = cube position."""
 
@@ -23,8 +33,7 @@ class PushTask(Task):
         self.cube = FreeBody(model, data, "cube")
 
     def _table_point(self, rng: np.random.Generator) -> np.ndarray:
-        xy = rng.uniform(-SAMPLE_HALF_RANGE, SAMPLE_HALF_RANGE, size=2)
-        return np.array([xy[0], xy[1], CUBE_HALF_SIZE])
+        return table_point(rng, CUBE_HALF_SIZE)
 
     def reset_objects(self, rng: np.random.Generator) -> None:
         self.cube.set_pose(self._table_point(rng))

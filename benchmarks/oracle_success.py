@@ -1,0 +1,92 @@
+"""Success rates of the scripted oracles at each precision preset, as a markdown table.
+
+For every registered environment that has an oracle (or those given with --env), and for each precision
+preset (5 cm, 2 cm, 1 cm, 5 mm; with 0.3, 0.2, 0.1, 0.05 rad where the goal has an orientation), the oracle
+plays --episodes episodes seeded --seed, --seed + 1, ... in an env made at that preset (the preset also
+decides which goals reset resamples as already achieved). A cell reads "any / final": the percentage of
+episodes whose goal was achieved at some step, and at the last step.
+
+    python benchmarks/oracle_success.py --episodes 100
+    python benchmarks/oracle_success.py --env PandaStack-v0 --env PandaPickAndPlace-v0
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+from tqdm import tqdm
+
+import panda_precision_bench  # noqa: F401  (registers the environments)
+from panda_precision_bench import PRECISION_PRESETS
+from panda_precision_bench.registry import TASKS
+from panda_precision_bench.scripted import ORACLES, run_episode, scripted_policy
+
+
+def oracle_env_ids() -> list[str]:
+    """Registered environments whose task has an oracle, in registry order."""
+    return [env_id for env_id, spec in TASKS.items() if spec.task_class in ORACLES]
+
+
+def success_rates(env_id: str, preset: str, episodes: int, seed: int, progress: tqdm) -> tuple[float, float]:
+    """Fractions of episodes solved at any step and at the final step, at ``preset``."""
+    env = gym.make(env_id, precision=preset)
+    policy = scripted_policy(env)
+    any_step = final_step = 0
+    for index in range(episodes):
+        outcome = run_episode(env, policy, seed=seed + index)
+        any_step += outcome["success_any"]
+        final_step += outcome["success_final"]
+        progress.update()
+    env.close()
+    return any_step / episodes, final_step / episodes
+
+
+def _threshold_label(preset: str) -> str:
+    precision = PRECISION_PRESETS[preset]
+    if precision.distance >= 0.01:
+        return f"{precision.distance * 100:g} cm / {precision.rotation:g} rad"
+    return f"{precision.distance * 1000:g} mm / {precision.rotation:g} rad"
+
+
+def markdown_table(results: dict[str, dict[str, tuple[float, float]]]) -> str:
+    presets = list(PRECISION_PRESETS)
+    lines = [
+        "| env | steps | " + " | ".join(_threshold_label(preset) for preset in presets) + " |",
+        "|---|---:|" + "---:|" * len(presets),
+    ]
+    for env_id, by_preset in results.items():
+        cells = [f"{100 * by_preset[p][0]:.0f} / {100 * by_preset[p][1]:.0f}" for p in presets]
+        lines.append(f"| {env_id} | {TASKS[env_id].max_episode_steps} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument(
+        "--env",
+        action="append",
+        choices=oracle_env_ids(),
+        help="environment to measure (repeatable); default: every registered env with an oracle",
+    )
+    parser.add_argument("--episodes", type=int, default=100, help="episodes per env and preset (default 100)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    args = parser.parse_args()
+    if args.episodes < 1:
+        parser.error("--episodes must be at least 1")
+    env_ids = args.env or oracle_env_ids()
+    results: dict[str, dict[str, tuple[float, float]]] = {}
+    with tqdm(total=len(env_ids) * len(PRECISION_PRESETS) * args.episodes, unit="episode") as progress:
+        for env_id in env_ids:
+            results[env_id] = {}
+            for preset in PRECISION_PRESETS:
+                progress.set_description(f"{env_id} {preset}")
+                results[env_id][preset] = success_rates(env_id, preset, args.episodes, args.seed, progress)
+    print(f"Oracle success, % of {args.episodes} seeded episodes: goal reached at any step / at the final step.")
+    print("Columns are the precision presets; the rotation threshold applies to orientation goals only.")
+    print()
+    print(markdown_table(results))
+
+
+if __name__ == "__main__":
+    main()
