@@ -7,6 +7,7 @@ an orientation, the rotation angle between achieved and desired orientation with
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,17 @@ def canonical_quaternion(quaternion: np.ndarray) -> np.ndarray:
     if quaternion.ndim == 1:  # the per-step case, without np.where's overhead
         return -quaternion if quaternion[0] < 0 else quaternion.copy()
     return np.where(quaternion[..., :1] < 0, -quaternion, quaternion)
+
+
+def yaw_quaternion(yaw: float) -> np.ndarray:
+    """Unit quaternion ``(w, x, y, z)`` of a rotation by ``yaw`` about the vertical."""
+    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+
+
+def quaternion_yaw(quaternion: np.ndarray) -> float:
+    """Heading of the body x axis of the rotation ``quaternion`` ``(w, x, y, z)`` in the horizontal plane."""
+    w, x, y, z = quaternion
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 @dataclass(frozen=True)

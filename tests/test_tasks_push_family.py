@@ -8,12 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
+from panda_precision_bench.goals import quaternion_yaw
 from panda_precision_bench.scripted import run_episode, scripted_policy
 from panda_precision_bench.scripted.flip import up_face
 from panda_precision_bench.scripted.slide import PUCK_REACH_X
 from panda_precision_bench.tasks.flip import FlipTask
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, FACE_TILE_RGB
-from panda_precision_bench.tasks.pick_and_place_rotate import quaternion_yaw
 from panda_precision_bench.tasks.push_and_balance import RAMP_ANGLE, SLOPE_QUATERNION, slope_point
 from panda_precision_bench.tasks.slide import GOAL_LOW, PUCK_HALF_HEIGHT, PUCK_RADIUS, SLIDE_FRICTION
 

@@ -12,10 +12,10 @@ import math
 import numpy as np
 
 from panda_precision_bench.env import MAX_HAND_YAW, PandaGoalEnv
+from panda_precision_bench.goals import quaternion_yaw
 from panda_precision_bench.robot import MAX_FINGER_OPENING
 from panda_precision_bench.scripted.common import move_action
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
-from panda_precision_bench.tasks.pick_and_place_rotate import quaternion_yaw
 
 CUBE_SIZE = 2 * CUBE_HALF_SIZE
 #: Height of the TCP above the cube centre while lining up over it (the fingertips clear the top by 3 cm).

@@ -7,10 +7,10 @@ import math
 import numpy as np
 
 from panda_precision_bench.env import PandaGoalEnv
+from panda_precision_bench.goals import quaternion_yaw
 from panda_precision_bench.scripted.common import move_action
 from panda_precision_bench.scripted.pushing import PAD_HALF_EXTENT, approach, with_hand
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
-from panda_precision_bench.tasks.pick_and_place_rotate import quaternion_yaw
 
 
 def wrap_angle(angle: float) -> float:

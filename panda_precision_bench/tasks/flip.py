@@ -13,8 +13,8 @@ import math
 import mujoco
 import numpy as np
 
+from panda_precision_bench.goals import yaw_quaternion
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
-from panda_precision_bench.tasks.pick_and_place_rotate import yaw_quaternion
 from panda_precision_bench.tasks.push import table_point
 from panda_precision_bench.tasks.push_and_rotate import PushAndRotateTask
 

@@ -13,24 +13,13 @@ import math
 import mujoco
 import numpy as np
 
-from panda_precision_bench.goals import GoalLayout
+from panda_precision_bench.goals import GoalLayout, yaw_quaternion
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, add_face_tiles, goal_marker_name
 from panda_precision_bench.tasks.pick_and_place import PickAndPlaceTask, lifted_goal
 from panda_precision_bench.tasks.push import table_point
 
 #: Cube and goal yaws are uniform in +-this: the hand's yaw range (``env.MAX_HAND_YAW``).
 YAW_RANGE = math.pi / 2
-
-
-def yaw_quaternion(yaw: float) -> np.ndarray:
-    """Unit quaternion ``(w, x, y, z)`` of a rotation by ``yaw`` about the vertical."""
-    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
-
-
-def quaternion_yaw(quaternion: np.ndarray) -> float:
-    """Heading of the body x axis of the rotation ``quaternion`` ``(w, x, y, z)`` in the horizontal plane."""
-    w, x, y, z = quaternion
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 class PickAndPlaceRotateTask(PickAndPlaceTask):

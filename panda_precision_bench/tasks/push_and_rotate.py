@@ -13,9 +13,8 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
-from panda_precision_bench.goals import GoalLayout
+from panda_precision_bench.goals import GoalLayout, yaw_quaternion
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, add_face_tiles, goal_marker_name
-from panda_precision_bench.tasks.pick_and_place_rotate import yaw_quaternion
 from panda_precision_bench.tasks.push import PushTask, table_point
 
 
