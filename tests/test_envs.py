@@ -138,10 +138,11 @@ def test_sb3_subproc_vec_env():
     envs.close()
 
 
-def test_no_episode_starts_solved(env_id):
-    # At the loosest preset many naive samplers would start some episodes solved.
-    env = gym.make(env_id, precision="standard")
-    for seed in range(40):
+@pytest.mark.parametrize("precision", ["standard", "ultra"])
+def test_no_episode_starts_solved(env_id, precision):
+    # At the loosest preset a naive sampler would start some episodes solved; reset must draw again.
+    env = gym.make(env_id, precision=precision)
+    for seed in range(300):
         _, info = env.reset(seed=seed)
         assert not info["is_success"], f"seed {seed} starts solved"
 

@@ -116,15 +116,6 @@ def test_objects_at_the_goal_pose_succeed_with_reward_0(env_id):
     assert supported > 0
 
 
-@pytest.mark.parametrize("precision", ["standard", "ultra"])
-@pytest.mark.parametrize("env_id", GRASP_ENV_IDS)
-def test_no_episode_starts_solved_over_many_seeds(env_id, precision):
-    env = gym.make(env_id, precision=precision)
-    for seed in range(300):
-        _, info = env.reset(seed=seed)
-        assert not info["is_success"], f"seed {seed} starts solved"
-
-
 def test_reset_redraws_goals_that_are_already_achieved():
     # At 20 cm most first draws are already achieved: reset must draw again until one is not.
     env = gym.make("PandaPickAndPlace-v0", distance_threshold=0.2)

@@ -139,15 +139,6 @@ def test_objects_at_the_goal_pose_succeed_with_reward_0(env_id):
             assert info["is_success"] and reward == 0.0
 
 
-@pytest.mark.parametrize("precision", ["standard", "ultra"])
-@pytest.mark.parametrize("env_id", PUSH_FAMILY)
-def test_no_episode_starts_solved_over_many_seeds(env_id, precision):
-    env = gym.make(env_id, precision=precision)
-    for seed in range(300):
-        _, info = env.reset(seed=seed)
-        assert not info["is_success"], f"seed {seed} starts solved"
-
-
 def test_push_and_rotate_yaws_cover_a_full_turn_with_the_cube_flat():
     env = gym.make("PandaPushAndRotate-v0")
     cube_yaws, goal_yaws = [], []
