@@ -28,9 +28,12 @@ def oracle_env_ids() -> list[str]:
     return [env_id for env_id, spec in TASKS.items() if spec.task_class in ORACLES]
 
 
-def success_rates(env_id: str, preset: str, episodes: int, seed: int, progress: tqdm) -> tuple[float, float]:
-    """Fractions of episodes solved at any step and at the final step, at ``preset``."""
-    env = gym.make(env_id, precision=preset)
+def success_rates(
+    env_id: str, preset: str, episodes: int, seed: int, progress: tqdm, max_episode_steps: int | None = None
+) -> tuple[float, float]:
+    """Fractions of episodes solved at any step and at the final step, at ``preset`` (and horizon
+    ``max_episode_steps``, the registry's if ``None``)."""
+    env = gym.make(env_id, precision=preset, max_episode_steps=max_episode_steps)
     policy = scripted_policy(env)
     any_step = final_step = 0
     for index in range(episodes):
@@ -49,7 +52,7 @@ def _threshold_label(preset: str) -> str:
     return f"{precision.distance * 1000:g} mm / {precision.rotation:g} rad"
 
 
-def markdown_table(results: dict[str, dict[str, tuple[float, float]]]) -> str:
+def markdown_table(results: dict[str, dict[str, tuple[float, float]]], max_episode_steps: int | None) -> str:
     presets = list(PRECISION_PRESETS)
     lines = [
         "| env | steps | " + " | ".join(_threshold_label(preset) for preset in presets) + " |",
@@ -57,7 +60,8 @@ def markdown_table(results: dict[str, dict[str, tuple[float, float]]]) -> str:
     ]
     for env_id, by_preset in results.items():
         cells = [f"{100 * by_preset[p][0]:.0f} / {100 * by_preset[p][1]:.0f}" for p in presets]
-        lines.append(f"| {env_id} | {TASKS[env_id].max_episode_steps} | " + " | ".join(cells) + " |")
+        steps = max_episode_steps or TASKS[env_id].max_episode_steps
+        lines.append(f"| {env_id} | {steps} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -71,6 +75,11 @@ def main() -> None:
     )
     parser.add_argument("--episodes", type=int, default=100, help="episodes per env and preset (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    parser.add_argument(
+        "--max-episode-steps",
+        type=int,
+        help="horizon instead of the registry's (to see whether it limits precision)",
+    )
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
@@ -81,11 +90,13 @@ def main() -> None:
             results[env_id] = {}
             for preset in PRECISION_PRESETS:
                 progress.set_description(f"{env_id} {preset}")
-                results[env_id][preset] = success_rates(env_id, preset, args.episodes, args.seed, progress)
+                results[env_id][preset] = success_rates(
+                    env_id, preset, args.episodes, args.seed, progress, args.max_episode_steps
+                )
     print(f"Oracle success, % of {args.episodes} seeded episodes: goal reached at any step / at the final step.")
     print("Columns are the precision presets; the rotation threshold applies to orientation goals only.")
     print()
-    print(markdown_table(results))
+    print(markdown_table(results, args.max_episode_steps))
 
 
 if __name__ == "__main__":

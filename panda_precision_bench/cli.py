@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
+from panda_precision_bench.precision import PRECISION_PRESETS
 from panda_precision_bench.registry import TASKS, get_spec, table_rows
 
 
@@ -27,9 +28,22 @@ def envs_table_markdown() -> str:
     return markdown_table(rows)
 
 
+def presets_table_markdown() -> str:
+    """The precision presets as the markdown table that the README shows."""
+    rows = [
+        {
+            "preset": f"`{name}`",
+            "distance_threshold (m)": value.distance,
+            "rotation_threshold (rad)": value.rotation,
+        }
+        for name, value in PRECISION_PRESETS.items()
+    ]
+    return markdown_table(rows)
+
+
 def _command_envs(args: argparse.Namespace) -> int:
     if args.markdown:
-        print(envs_table_markdown())
+        print(envs_table_markdown(), presets_table_markdown(), sep="\n\n")
         return 0
     rows = table_rows()
     widths = {key: max(len(key), *(len(str(row[key])) for row in rows)) for key in rows[0]}
@@ -94,7 +108,11 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     envs = commands.add_parser("envs", help="print the table of registered environments")
-    envs.add_argument("--markdown", action="store_true", help="print it as a markdown table")
+    envs.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print it, and the precision presets, as the README's markdown tables",
+    )
     envs.set_defaults(func=_command_envs)
 
     demo = commands.add_parser("demo", help="run episodes with the scripted oracle or random actions")

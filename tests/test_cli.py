@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from panda_precision_bench.cli import envs_table_markdown, main
+from panda_precision_bench.cli import envs_table_markdown, main, presets_table_markdown
 from panda_precision_bench.registry import TASKS
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -19,11 +19,12 @@ def test_envs_lists_every_registered_env(capsys):
     assert all(env_id in out for env_id in TASKS)
 
 
-def test_readme_env_table_is_generated_from_the_registry():
+@pytest.mark.parametrize("name, table", [("envs", envs_table_markdown), ("presets", presets_table_markdown)])
+def test_readme_tables_are_generated_from_the_registry(name, table):
     text = README.read_text()
-    match = re.search(r"<!-- BEGIN envs-table -->\n(.*?)\n<!-- END envs-table -->", text, re.S)
-    assert match, "README lacks the generated env table markers"
-    assert match.group(1).strip() == envs_table_markdown(), "README env table is stale: run `ppb envs --markdown`"
+    match = re.search(rf"<!-- BEGIN {name}-table -->\n(.*?)\n<!-- END {name}-table -->", text, re.S)
+    assert match, f"README lacks the generated {name} table markers"
+    assert match.group(1).strip() == table(), f"README {name} table is stale: run `ppb envs --markdown`"
 
 
 def test_demo_scripted_prints_success_rate(capsys):
