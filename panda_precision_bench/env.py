@@ -266,9 +266,10 @@ class PandaGoalEnv(GoalEnv):
 
         if self._physics_failed():
             self._physics_error = True
-            reward, info = self._outcome(self._observation)
+            observation = {key: value.copy() for key, value in self._observation.items()}  # the last valid one
+            reward, info = self._outcome(observation)
             info["physics_error"] = True
-            return self._observation, reward, False, True, info
+            return observation, reward, False, True, info
         observation = self._get_obs()
         reward, info = self._outcome(observation)
         terminated = self.terminate_on_success and info["is_success"]
