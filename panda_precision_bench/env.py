@@ -25,7 +25,7 @@ from panda_precision_bench.precision import (
     PRECISION_PRESETS,
     Precision,
     resolve_thresholds,
-    validate_threshold,
+    validate_positive,
 )
 from panda_precision_bench.robot import HOME_ARM_QPOS, MAX_FINGER_OPENING, PandaRobot
 from panda_precision_bench.scene import build_scene
@@ -112,9 +112,9 @@ class PandaGoalEnv(GoalEnv):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         if not (isinstance(n_substeps, int) and n_substeps > 0):
             raise ValueError(f"n_substeps must be a positive integer, got {n_substeps!r}")
-        self.max_step_size = validate_threshold("max_step_size", max_step_size)
-        self.max_yaw_step = validate_threshold("max_yaw_step", max_yaw_step)
-        physics_timestep = validate_threshold("physics_timestep", physics_timestep)
+        self.max_step_size = validate_positive("max_step_size", max_step_size)
+        self.max_yaw_step = validate_positive("max_yaw_step", max_yaw_step)
+        physics_timestep = validate_positive("physics_timestep", physics_timestep)
 
         self.task = task_class()
         self.goal_layout = self.task.goal_layout
@@ -169,9 +169,9 @@ class PandaGoalEnv(GoalEnv):
         """
         self._check_rotation_applies(rotation_threshold)
         if distance_threshold is not None:
-            self.distance_threshold = validate_threshold("distance_threshold", distance_threshold)
+            self.distance_threshold = validate_positive("distance_threshold", distance_threshold)
         if rotation_threshold is not None:
-            self.rotation_threshold = validate_threshold("rotation_threshold", rotation_threshold)
+            self.rotation_threshold = validate_positive("rotation_threshold", rotation_threshold)
 
     def _check_rotation_applies(self, rotation_threshold: float | None) -> None:
         if rotation_threshold is not None and not self.goal_layout.has_orientation:

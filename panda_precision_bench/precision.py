@@ -23,7 +23,7 @@ PRECISION_PRESETS: dict[str, Precision] = {
 }
 
 
-def validate_threshold(name: str, value: object) -> float:
+def validate_positive(name: str, value: object) -> float:
     """``value`` as a float if it is a positive finite number, else a ``ValueError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -49,6 +49,6 @@ def resolve_thresholds(
     distance = resolved.distance if distance_threshold is None else distance_threshold
     rotation = resolved.rotation if rotation_threshold is None else rotation_threshold
     return Precision(
-        distance=validate_threshold("distance_threshold", distance),
-        rotation=validate_threshold("rotation_threshold", rotation),
+        distance=validate_positive("distance_threshold", distance),
+        rotation=validate_positive("rotation_threshold", rotation),
     )
