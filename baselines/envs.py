@@ -52,8 +52,6 @@ def make_goal_vec_env(
     )
 
 
-def set_thresholds(
-    env: VecEnv, env_id: str, distance_threshold: float, rotation_threshold: float | None
-) -> None:
+def set_thresholds(env: VecEnv, env_id: str, distance_threshold: float, rotation_threshold: float | None) -> None:
     """Change the success thresholds of every copy of ``env_id`` in ``env`` (the task's ``set_thresholds``)."""
     env.env_method("set_thresholds", **threshold_kwargs(env_id, distance_threshold, rotation_threshold))

@@ -67,7 +67,13 @@ def evaluate(model: BaseAlgorithm, env: VecEnv, n_episodes: int, seed: int) -> E
     env.seed(seed)
     steps = _StepSuccesses(env.num_envs)
     returns, _ = evaluate_policy(
-        model, env, n_eval_episodes=n_episodes, deterministic=True, return_episode_rewards=True, callback=steps, warn=False
+        model,
+        env,
+        n_eval_episodes=n_episodes,
+        deterministic=True,
+        return_episode_rewards=True,
+        callback=steps,
+        warn=False,
     )
     return EvalResult(
         success_rate=success_rate(steps.episodes),

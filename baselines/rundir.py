@@ -39,6 +39,12 @@ __all__ = ["RunConfig", "RunDir", "atomic_write_text"]
 METRIC_COLUMNS = ("timesteps", "success_rate", "final_success_rate", "mean_return", "episodes", "wall_time_s")
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -46,6 +52,7 @@ def atomic_write_text(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as file:
             file.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual permissions
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -80,7 +87,9 @@ class RunConfig:
     @classmethod
     def from_json(cls, values: dict[str, Any]) -> RunConfig:
         names = {f.name for f in fields(cls)}
-        return cls(**{**{k: v for k, v in values.items() if k in names}, "plugins": tuple(values.get("plugins", ()))})
+        return cls(
+            **{**{k: v for k, v in values.items() if k in names}, "plugins": tuple(values.get("plugins", ()))}
+        )
 
     def identity(self) -> dict[str, Any]:
         """The columns that name the run in every metrics row."""
@@ -121,7 +130,9 @@ class RunDir:
 
     def write_metrics(self, config: RunConfig, rows: list[dict[str, Any]], complete: bool) -> None:
         """Write the evaluation rows as ``metrics.json`` and ``metrics.csv``."""
-        atomic_write_json(self.metrics_json, {"config": config.to_json(), "complete": complete, "evaluations": rows})
+        atomic_write_json(
+            self.metrics_json, {"config": config.to_json(), "complete": complete, "evaluations": rows}
+        )
         text = io.StringIO()
         writer = csv.DictWriter(text, fieldnames=[*config.identity(), *METRIC_COLUMNS], lineterminator="\n")
         writer.writeheader()
@@ -155,6 +166,7 @@ class RunDir:
         name = f"step_{num_timesteps:010d}"
         tmp = Path(tempfile.mkdtemp(dir=self.checkpoints, prefix=f".{name}."))
         try:
+            os.chmod(tmp, 0o777 & ~_umask())
             save(tmp)
             (tmp / "state.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
             with open(tmp / "rng.pkl", "wb") as file:

@@ -21,8 +21,9 @@ Registered strategies:
     with probability ``1 / k`` -- one of the ``k`` relabels of a transition, in expectation -- and a
     ``future`` goal otherwise (``exclude_next=False``).
 ``next_future_exclude_next``
-    Next-Future whose ``k - 1`` future relabels exclude ``s_{t+1}`` (``exclude_next=True``), so ``g_next``
-    is used exactly through the next relabel.
+    Next-Future whose ``k - 1`` future relabels exclude ``s_{t+1}`` (``exclude_next=True``), so that away
+    from an episode's last transition ``g_next`` comes only from the next relabel: exactly ``1 / k`` of the
+    relabels in expectation.
 
 ``exclude_next`` defaults to ``False`` in both classes: ``future`` must be SB3's (inclusive) strategy, which is
 the baseline the paper compares against (its implementation is built on SB3 / RL Baselines3 Zoo), and with the
@@ -193,7 +194,9 @@ def register_strategy(name: str, **buffer_kwargs: Any) -> Callable[[Buffer], Buf
             strategy.class_path,
             dict(strategy.buffer_kwargs),
         ):
-            raise ValueError(f"strategy {name!r} is already registered as {known.class_path}{dict(known.buffer_kwargs)}")
+            raise ValueError(
+                f"strategy {name!r} is already registered as {known.class_path}{dict(known.buffer_kwargs)}"
+            )
         _REGISTRY[name] = strategy
         return cls
 

@@ -15,8 +15,13 @@ import functools
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from baselines.errors import UserError, run_command
+
+if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
+    from baselines.rundir import RunConfig, RunDir
 
 __all__ = ["add_arguments", "main", "run"]
 
@@ -68,7 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--eval-episodes", type=positive_int, help=f"episodes per evaluation (default {DEFAULTS['eval_episodes']})"
     )
-    parser.add_argument("--n-envs", type=positive_int, help=f"parallel training envs (default {DEFAULTS['n_envs']})")
+    parser.add_argument(
+        "--n-envs", type=positive_int, help=f"parallel training envs (default {DEFAULTS['n_envs']})"
+    )
     parser.add_argument(
         "--plugin",
         action="append",
@@ -83,10 +90,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--timesteps may extend it)",
     )
     parser.add_argument("--device", default="auto", help="torch device: auto, cpu, cuda (default auto)")
+    parser.add_argument(
+        "--torch-threads",
+        type=positive_int,
+        default=1,
+        help="torch CPU threads (default 1: trainings sharing a few cores slow down badly with more)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _new_config(args: argparse.Namespace):
+def _new_config(args: argparse.Namespace) -> RunConfig:
     """The RunConfig of a new run from the flags, validated; :class:`UserError` for a bad combination."""
     from baselines.envs import task_spec, threshold_kwargs
     from baselines.presets import get_preset
@@ -95,7 +108,9 @@ def _new_config(args: argparse.Namespace):
 
     if args.env_id is None or args.timesteps is None:
         raise UserError("a new run needs --env and --timesteps (or pass --resume to continue the run in --out)")
-    values = {key: default if getattr(args, key) is None else getattr(args, key) for key, default in DEFAULTS.items()}
+    values = {
+        key: default if getattr(args, key) is None else getattr(args, key) for key, default in DEFAULTS.items()
+    }
     plugins = tuple(args.plugins or ())
     try:
         load_plugins(plugins)
@@ -130,12 +145,10 @@ def _new_config(args: argparse.Namespace):
 
 def _absolute(plugin: str) -> str:
     """Plugin files are recorded with absolute paths, so the run can be resumed or evaluated from anywhere."""
-    from pathlib import Path
-
     return str(Path(plugin).resolve()) if plugin.endswith(".py") else plugin
 
 
-def _check_resume_flags(args: argparse.Namespace, run_dir) -> None:
+def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
     """With --resume, run-defining flags may only repeat the run's values."""
     config = run_dir.read_config().to_json()
     given = {key: getattr(args, key) for key in (*DEFAULTS, "env_id", "distance_threshold", "rotation_threshold")}
@@ -147,8 +160,12 @@ def _check_resume_flags(args: argparse.Namespace, run_dir) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
+    import torch
+
     from baselines import training
     from baselines.rundir import RunDir
+
+    torch.set_num_threads(args.torch_threads)
 
     run_dir = RunDir(args.out)
     if args.resume:

@@ -13,14 +13,17 @@ from __future__ import annotations
 
 import pickle
 import random
+import shutil
 import time
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch as th
 from sb3_contrib import TQC
+from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 from tqdm import tqdm
@@ -33,11 +36,28 @@ from baselines.provenance import git_commit, package_versions, utc_now
 from baselines.rundir import RunConfig, RunDir
 from baselines.strategies import get_strategy, load_plugins
 
-__all__ = ["TB_LOG_NAME", "build_model", "resume", "start"]
+__all__ = [
+    "CORRUPT_FILE_ERRORS",
+    "TB_LOG_NAME",
+    "build_model",
+    "load_checkpoint",
+    "load_policy",
+    "resume",
+    "start",
+]
 
 TB_LOG_NAME = "TQC"
+Loaded = TypeVar("Loaded")
 #: Exceptions with which SB3 / pickle / zipfile report an unreadable model or replay-buffer file.
-_CORRUPT_FILE_ERRORS = (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, ValueError, KeyError, RuntimeError, OSError)
+CORRUPT_FILE_ERRORS = (
+    zipfile.BadZipFile,
+    EOFError,
+    pickle.UnpicklingError,
+    ValueError,
+    KeyError,
+    RuntimeError,
+    OSError,
+)
 
 
 def build_model(config: RunConfig, env: VecEnv, device: str, tensorboard_log: str | None) -> TQC:
@@ -110,7 +130,9 @@ class _RunCallback(BaseCallback):
         return self._wall_time_before + time.monotonic() - self._session_start
 
     def _evaluate_and_checkpoint(self, complete: bool) -> None:
-        result = evaluate(self.model, self.eval_env, self.config.eval_episodes, self.config.seed + EVAL_SEED_OFFSET)
+        result = evaluate(
+            self.model, self.eval_env, self.config.eval_episodes, self.config.seed + EVAL_SEED_OFFSET
+        )
         step = self.model.num_timesteps
         self.rows.append({"timesteps": step, **result.as_dict(), "wall_time_s": round(self._wall_time(), 3)})
         for key in ("success_rate", "final_success_rate", "mean_return"):
@@ -125,11 +147,11 @@ class _RunCallback(BaseCallback):
         state = {"num_timesteps": step, "rows": self.rows, "wall_time_s": self._wall_time()}
         self.run.write_checkpoint(step, save, state, _rng_state())
         if complete:
-            save_atomically(self.model, self.run.final_model)
+            _save_atomically(self.model, self.run.final_model)
         self.run.write_metrics(self.config, self.rows, complete=complete)
 
 
-def save_atomically(model: TQC, path: Path) -> None:
+def _save_atomically(model: TQC, path: Path) -> None:
     """``model.save(path)`` through a temporary file and ``os.replace``."""
     tmp = path.with_name(f".{path.name}.tmp")
     model.save(tmp)
@@ -139,7 +161,9 @@ def save_atomically(model: TQC, path: Path) -> None:
 def _learn(
     model: TQC, run: RunDir, config: RunConfig, rows: list[dict[str, Any]], wall_time_s: float, progress: bool
 ) -> None:
-    eval_env = make_eval_env(config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold)
+    eval_env = make_eval_env(
+        config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold
+    )
     callback = _RunCallback(run, config, eval_env, rows, wall_time_s, progress)
     try:
         model.learn(
@@ -160,7 +184,9 @@ def _train_env(config: RunConfig) -> VecEnv:
 def start(config: RunConfig, run: RunDir, device: str, progress: bool) -> None:
     """Train a new run of ``config`` into the (new or empty) directory ``run``."""
     if run.path.exists() and any(run.path.iterdir()):
-        raise UserError(f"{run.path} is not empty; pass --resume to continue the run in it, or choose another --out")
+        raise UserError(
+            f"{run.path} is not empty; pass --resume to continue the run in it, or choose another --out"
+        )
     preset = get_preset(config.preset)
     run.path.mkdir(parents=True, exist_ok=True)
     strategy = get_strategy(config.strategy)
@@ -179,36 +205,61 @@ def start(config: RunConfig, run: RunDir, device: str, progress: bool) -> None:
     _learn(model, run, config, rows=[], wall_time_s=0.0, progress=progress)
 
 
+def _load_file(path: Path, load: Callable[[], Loaded]) -> Loaded:
+    """``load()``, turning the errors of a corrupt or truncated checkpoint file into a :class:`UserError`."""
+    try:
+        return load()
+    except CORRUPT_FILE_ERRORS as error:
+        raise UserError(f"{path} is corrupt or unreadable ({type(error).__name__}: {error})") from None
+
+
+def load_policy(path: Path, device: str = "auto") -> TQC:
+    """A saved agent for prediction only: its HER replay buffer (which would need an env) is replaced by a
+    one-transition plain buffer; :class:`UserError` if the file is corrupt."""
+    custom_objects = {"replay_buffer_class": DictReplayBuffer, "replay_buffer_kwargs": {}, "buffer_size": 1}
+    return _load_file(path, lambda: TQC.load(path, device=device, custom_objects=custom_objects))
+
+
 def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[str, Any]]:
     """Model (with replay buffer and RNG states restored) and state of the run's latest checkpoint."""
     checkpoint = run.latest_checkpoint()
     if checkpoint is None:
         raise UserError(f"{run.path} has no checkpoint to resume from")
     state, rng = run.read_checkpoint(checkpoint)
-    try:
-        model = TQC.load(checkpoint / "model.zip", env=env, device=device, tensorboard_log=str(run.tensorboard))
-        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
-    except _CORRUPT_FILE_ERRORS as error:
-        raise UserError(
-            f"checkpoint {checkpoint} is corrupt or unreadable ({type(error).__name__}: {error}); "
-            "delete the run directory and train again"
-        ) from None
+    model_file, buffer_file = checkpoint / "model.zip", checkpoint / "replay_buffer.pkl"
+    model = _load_file(
+        model_file, lambda: TQC.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard))
+    )
+    _load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
     if model.num_timesteps != state["num_timesteps"]:
-        raise UserError(f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
-                        f"state at step {state['num_timesteps']}")
+        raise UserError(
+            f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
+            f"state at step {state['num_timesteps']}"
+        )
     _set_rng_state(rng)
     return model, state
 
 
 def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> RunConfig:
-    """Continue the run in ``run`` from its latest checkpoint, up to ``timesteps`` (default: the run's own)."""
+    """Continue the run in ``run`` from its latest checkpoint, up to ``timesteps`` (default: the run's own);
+    a run killed before its first checkpoint (step 0) is started again."""
     config = run.read_config()
     if timesteps is not None:
         if timesteps % config.n_envs:
             raise UserError(f"--timesteps must be a multiple of the run's --n-envs ({config.n_envs})")
         config = RunConfig.from_json({**config.to_json(), "timesteps": timesteps})
-    load_plugins(config.plugins)
-    get_strategy(config.strategy)
+    metrics = run.read_metrics() if run.metrics_json.exists() else {"complete": False, "evaluations": []}
+    if metrics["complete"] and metrics["evaluations"][-1]["timesteps"] == config.timesteps:
+        return config  # finished, nothing to do
+    try:
+        load_plugins(config.plugins)
+        get_strategy(config.strategy)
+    except ValueError as error:
+        raise UserError(str(error)) from None
+    if run.latest_checkpoint() is None:  # killed before its first checkpoint: nothing to keep, start again
+        shutil.rmtree(run.path)
+        start(config, run, device, progress)
+        return config
     env = _train_env(config)
     model, state = load_checkpoint(run, env, device)
     if model.num_timesteps > config.timesteps:
@@ -218,10 +269,9 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     extra["resumes"] = [*extra.get("resumes", []), {"at_timesteps": model.num_timesteps, "time": utc_now()}]
     run.write_config(config, extra)
     if model.num_timesteps == config.timesteps:  # killed after the final checkpoint, or nothing left to do
-        save_atomically(model, run.final_model)
+        _save_atomically(model, run.final_model)
         run.write_metrics(config, state["rows"], complete=True)
         return config
+    run.final_model.unlink(missing_ok=True)  # extending a finished run: its final model is no longer final
     _learn(model, run, config, rows=list(state["rows"]), wall_time_s=state["wall_time_s"], progress=progress)
     return config
-
-

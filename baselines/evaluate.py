@@ -1,0 +1,133 @@
+"""``ppb eval`` / ``python -m baselines.evaluate``: success of a trained policy at several distance thresholds.
+
+Example::
+
+    python -m baselines.evaluate runs/reach_1cm_nf_s0 --thresholds 0.05,0.02,0.01,0.005 --episodes 100
+
+Every threshold is evaluated on the same seeded episodes (thresholds are changed on the eval env with the
+task's ``set_thresholds``), so the precision curve is monotone up to the policy's determinism. Writes
+``precision_curve.json``, ``precision_curve.csv`` and ``precision_curve.png`` into the run directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import functools
+import io
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from baselines.errors import UserError, run_command
+
+if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
+    from baselines.rundir import RunDir
+
+__all__ = ["add_arguments", "main", "run"]
+
+
+def thresholds_list(text: str) -> list[float]:
+    try:
+        values = [float(item) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not values or any(not value > 0 for value in values):
+        raise argparse.ArgumentTypeError(f"expected positive comma-separated thresholds, got {text!r}")
+    return values
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``eval`` flags to ``parser``."""
+    from baselines.train import positive_float, positive_int
+
+    parser.add_argument("run_dir", metavar="DIR", help="run directory written by train")
+    parser.add_argument(
+        "--thresholds",
+        type=thresholds_list,
+        default=[0.05, 0.02, 0.01, 0.005],
+        help="comma-separated distance thresholds in m (default 0.05,0.02,0.01,0.005)",
+    )
+    parser.add_argument("--episodes", type=positive_int, default=50, help="episodes per threshold (default 50)")
+    parser.add_argument(
+        "--rotation-threshold", type=positive_float, help="rotation threshold in rad (default: the run's)"
+    )
+    parser.add_argument("--seed", type=int, help="seed of the evaluation episodes (default: the run's eval seed)")
+    parser.add_argument("--device", default="auto", help="torch device (default auto)")
+
+
+def _policy_file(run_dir: RunDir) -> Path:
+    if run_dir.final_model.exists():
+        return run_dir.final_model
+    checkpoint = run_dir.latest_checkpoint()
+    if checkpoint is None:
+        raise UserError(f"{run_dir.path} has neither a final model nor a checkpoint")
+    print(f"note: the run is not finished; evaluating its checkpoint {checkpoint.name}", file=sys.stderr)
+    return checkpoint / "model.zip"
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from baselines.evaluation import EVAL_SEED_OFFSET, precision_curve
+    from baselines.plotting import plot_precision_curve
+    from baselines.rundir import RunDir, atomic_write_json, atomic_write_text
+    from baselines.strategies import load_plugins
+    from baselines.training import load_policy
+
+    run_dir = RunDir(args.run_dir)
+    config = run_dir.read_config()
+    try:
+        load_plugins(config.plugins)
+    except ValueError as error:
+        raise UserError(str(error)) from None
+    policy = _policy_file(run_dir)
+    model = load_policy(policy, args.device)
+    rotation = config.rotation_threshold if args.rotation_threshold is None else args.rotation_threshold
+    seed = config.seed + EVAL_SEED_OFFSET if args.seed is None else args.seed
+    curve = precision_curve(model, config.env_id, args.thresholds, rotation, args.episodes, seed)
+
+    title = (
+        f"{config.env_id} {config.strategy} [{config.preset}] trained at {config.distance_threshold:g} m, "
+        f"seed {config.seed}, {model.num_timesteps} steps"
+    )
+    rows = [
+        {"distance_threshold": threshold, "rotation_threshold": rotation, **result.as_dict()}
+        for threshold, result in curve
+    ]
+    atomic_write_json(
+        run_dir.path / "precision_curve.json",
+        {"config": config.to_json(), "policy": str(policy), "eval_seed": seed, "title": title, "results": rows},
+    )
+    text = io.StringIO()
+    writer = csv.DictWriter(
+        text, fieldnames=[*config.identity(), "trained_distance_threshold", *rows[0]], lineterminator="\n"
+    )
+    writer.writeheader()
+    identity = {**config.identity(), "trained_distance_threshold": config.distance_threshold}
+    writer.writerows({**identity, **row} for row in rows)
+    atomic_write_text(run_dir.path / "precision_curve.csv", text.getvalue())
+    plot_precision_curve(curve, title, run_dir.path / "precision_curve.png")
+
+    print(title)
+    print(f"{'threshold (m)':>14} {'success rate':>13} {'final-step success':>19} {'episodes':>9}")
+    for threshold, result in curve:
+        print(
+            f"{threshold:>14g} {result.success_rate:>13.3f} {result.final_success_rate:>19.3f} "
+            f"{result.episodes:>9}"
+        )
+    print(f"wrote {run_dir.path / 'precision_curve.csv'}, .json and .png")
+    return 0
+
+
+#: The ``eval`` command: ``args -> exit code``.
+run = functools.partial(run_command, _evaluate)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m baselines.evaluate", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""Figures: learning curves (seed mean with a one-standard-deviation band) and precision curves."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import NullFormatter  # noqa: E402
+
+from baselines.evaluation import EvalResult  # noqa: E402
+from baselines.metrics import mean_std_curve  # noqa: E402
+from baselines.rundir import RunDir  # noqa: E402
+
+__all__ = ["plot_learning_curves", "plot_precision_curve"]
+
+
+def _thresholds(distance: float, rotation: float | None) -> str:
+    return f"{distance:g} m" + ("" if rotation is None else f", {rotation:g} rad")
+
+
+def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "success_rate") -> None:
+    """One panel per (env, thresholds); in each, one line per (strategy, preset): the mean ``metric`` over the
+    runs' seeds against env steps, with a band of one (population) standard deviation."""
+    panels: dict[tuple, dict[tuple, list[RunDir]]] = defaultdict(lambda: defaultdict(list))
+    for run in runs:
+        config = run.read_config()
+        panel = (config.env_id, config.distance_threshold, config.rotation_threshold)
+        panels[panel][(config.strategy, config.preset)].append(run)
+    figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), squeeze=False)
+    for axis, ((env_id, distance, rotation), lines) in zip(axes[0], sorted(panels.items()), strict=True):
+        for (strategy, preset), members in sorted(lines.items()):
+            mean, std = mean_std_curve([run.learning_curve(metric) for run in members])
+            line = axis.plot(mean.timesteps, mean.success, label=f"{strategy} [{preset}] ({len(members)} seeds)")[
+                0
+            ]
+            axis.fill_between(
+                mean.timesteps, mean.success - std, mean.success + std, color=line.get_color(), alpha=0.2
+            )
+        presets = sorted({preset for _, preset in lines})
+        axis.set_title(f"{env_id} at {_thresholds(distance, rotation)} [preset {', '.join(presets)}]")
+        axis.set_xlabel("env steps")
+        axis.set_ylabel(metric.replace("_", " ") + " (mean ± 1 std over seeds)")
+        axis.set_ylim(-0.02, 1.02)
+        axis.grid(alpha=0.3)
+        axis.legend(loc="lower right", fontsize="small")
+    figure.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=120)
+    plt.close(figure)
+
+
+def plot_precision_curve(curve: Sequence[tuple[float, EvalResult]], title: str, out: Path) -> None:
+    """Success rate and final-step success rate against distance threshold (log axis, tighter to the right)."""
+    thresholds = [threshold for threshold, _ in curve]
+    figure, axis = plt.subplots(figsize=(6, 4.2))
+    axis.plot(thresholds, [r.success_rate for _, r in curve], "o-", label="success rate (goal reached once)")
+    axis.plot(thresholds, [r.final_success_rate for _, r in curve], "s--", label="final-step success rate")
+    axis.set_xscale("log")
+    axis.set_xticks(thresholds, [f"{threshold:g}" for threshold in thresholds])
+    axis.xaxis.set_minor_formatter(NullFormatter())
+    axis.invert_xaxis()
+    axis.set_xlabel("distance threshold (m)")
+    axis.set_ylabel("success rate")
+    axis.set_ylim(-0.02, 1.02)
+    axis.set_title(title, fontsize="medium")
+    axis.grid(alpha=0.3, which="both")
+    axis.legend(loc="lower left", fontsize="small")
+    figure.tight_layout()
+    figure.savefig(out, dpi=120)
+    plt.close(figure)

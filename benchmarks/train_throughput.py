@@ -1,0 +1,154 @@
+"""Training throughput of each preset, and the sampling cost of ``next_future`` against ``future``.
+
+1. Training: for each preset, collect ``learning_starts`` random steps (untimed), then time ``--steps`` env
+   steps with training (one gradient step per env step) and report env steps per second.
+2. Sampling: fill one HER buffer with random-policy transitions of ``--env``, share its storage with a buffer
+   of each strategy, and time ``buffer.sample(batch)`` and goal selection alone (``_sample_goals``) in
+   interleaved blocks; report medians and the ``next_future / future`` ratios (goal: within 5 %).
+
+Example::
+
+    python benchmarks/train_throughput.py --env PandaPush-v0 --steps 200 --presets small,paper
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch as th
+from sb3_contrib import TQC
+
+from baselines.envs import make_goal_vec_env, task_spec
+from baselines.presets import get_preset
+from baselines.strategies import get_strategy
+
+
+def training_throughput(env_id: str, preset_name: str, steps: int, device: str) -> dict[str, float]:
+    """Env steps per second while training (after ``learning_starts``) and while only collecting."""
+    preset = get_preset(preset_name)
+    spec = task_spec(env_id)
+    env = make_goal_vec_env(env_id, 1, spec.distance_threshold, spec.rotation_threshold)
+    model = TQC("MultiInputPolicy", env, seed=0, device=device, **preset.tqc_kwargs(get_strategy("next_future")))
+    start = time.perf_counter()
+    model.learn(preset.learning_starts)
+    collect_rate = preset.learning_starts / (time.perf_counter() - start)
+    start = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    train_rate = steps / (time.perf_counter() - start)
+    env.close()
+    return {"collect_steps_per_s": collect_rate, "train_steps_per_s": train_rate}
+
+
+def _interleaved_medians(calls: dict[tuple[str, str], Callable[[], object]], blocks: int, block: int) -> dict:
+    """Median over ``blocks`` rounds of the mean time of ``block`` calls of each callable; the callables take
+    turns within a round (in alternating order), so load changes hit them alike."""
+    times: dict[tuple[str, str], list[float]] = {key: [] for key in calls}
+    for round_index in range(blocks):
+        for key in list(calls) if round_index % 2 == 0 else reversed(list(calls)):
+            start = time.perf_counter()
+            for _ in range(block):
+                calls[key]()
+            times[key].append((time.perf_counter() - start) / block)
+    return {key: statistics.median(values) for key, values in times.items()}
+
+
+def sampling_cost(env_id: str, fill_steps: int, batch_sizes: list[int], blocks: int, block: int) -> list[dict]:
+    """Median seconds per ``sample(batch)`` and per ``_sample_goals`` for ``future`` and ``next_future`` on
+    the same stored transitions, measured in alternating blocks."""
+    spec = task_spec(env_id)
+    env = make_goal_vec_env(env_id, 1, spec.distance_threshold, spec.rotation_threshold)
+    strategies = {name: get_strategy(name) for name in ("future", "next_future")}
+    filler = TQC(
+        "MultiInputPolicy",
+        env,
+        buffer_size=fill_steps,
+        learning_starts=10**9,
+        replay_buffer_class=strategies["future"].buffer_class,
+        replay_buffer_kwargs=strategies["future"].replay_buffer_kwargs(4),
+        policy_kwargs={"net_arch": [16]},
+        seed=0,
+        device="cpu",
+    )
+    filler.learn(fill_steps)
+    buffers = {}
+    for name, strategy in strategies.items():
+        buffer = strategy.buffer_class(
+            fill_steps,
+            env.observation_space,
+            env.action_space,
+            env=env,
+            device="cpu",
+            **strategy.replay_buffer_kwargs(4),
+        )
+        buffer.__dict__.update({k: v for k, v in filler.replay_buffer.__dict__.items() if k != "exclude_next"})
+        buffers[name] = buffer
+    results = []
+    for batch in batch_sizes:
+        indices = np.random.randint(0, fill_steps, size=int(buffers["future"].her_ratio * batch))
+        env_indices = np.zeros_like(indices)
+        calls = {}
+        for name, buffer in buffers.items():
+            calls[(name, "sample")] = functools.partial(buffer.sample, batch)
+            calls[(name, "goals")] = functools.partial(buffer._sample_goals, indices, env_indices)
+        medians = _interleaved_medians(calls, blocks, block)
+        results.append(
+            {
+                "batch_size": batch,
+                **{f"{name}_{what}_us": 1e6 * value for (name, what), value in medians.items()},
+                "sample_ratio": medians[("next_future", "sample")] / medians[("future", "sample")],
+                "goals_ratio": medians[("next_future", "goals")] / medians[("future", "goals")],
+            }
+        )
+    env.close()
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--env", default="PandaPush-v0", help="task id (default PandaPush-v0)")
+    parser.add_argument("--presets", default="small,paper", help="comma-separated presets (default small,paper)")
+    parser.add_argument("--steps", type=int, default=200, help="timed training env steps per preset (default 200)")
+    parser.add_argument("--fill-steps", type=int, default=20_000, help="transitions in the sampled buffer")
+    parser.add_argument("--batch-sizes", default="256,2048", help="comma-separated sample batch sizes")
+    parser.add_argument("--blocks", type=int, default=60, help="interleaved timing blocks per strategy")
+    parser.add_argument("--block", type=int, default=20, help="sample calls per block")
+    parser.add_argument("--device", default="cpu", help="torch device for training (default cpu)")
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    parser.add_argument("--skip-training", action="store_true", help="measure sampling only")
+    parser.add_argument("--json", help="also write the results to this JSON file")
+    args = parser.parse_args()
+    th.set_num_threads(args.threads)
+
+    report: dict[str, object] = {"env": args.env, "threads": args.threads, "device": args.device}
+    if not args.skip_training:
+        report["training"] = {}
+        for preset in args.presets.split(","):
+            rates = training_throughput(args.env, preset, args.steps, args.device)
+            report["training"][preset] = rates
+            print(
+                f"preset {preset:>6}: {rates['train_steps_per_s']:8.1f} env steps/s training, "
+                f"{rates['collect_steps_per_s']:8.1f} env steps/s collecting ({args.env}, {args.device})",
+                flush=True,
+            )
+    batch_sizes = [int(size) for size in args.batch_sizes.split(",")]
+    report["sampling"] = sampling_cost(args.env, args.fill_steps, batch_sizes, args.blocks, args.block)
+    for row in report["sampling"]:
+        print(
+            f"batch {row['batch_size']:>5}: sample() future {row['future_sample_us']:8.1f} us, "
+            f"next_future {row['next_future_sample_us']:8.1f} us, ratio {row['sample_ratio']:.3f}; "
+            f"goal selection future {row['future_goals_us']:7.1f} us, "
+            f"next_future {row['next_future_goals_us']:7.1f} us, ratio {row['goals_ratio']:.3f}"
+        )
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as file:
+            json.dump(report, file, indent=2)
+
+
+if __name__ == "__main__":
+    main()

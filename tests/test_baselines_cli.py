@@ -1,0 +1,125 @@
+"""The train / eval / plot commands: outputs, and clear errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from baselines import evaluate, plot, train
+from baselines.rundir import RunDir
+
+pytest.importorskip("panda_precision_bench")
+
+# 100 steps, all before learning starts: fast, and enough for checkpoints, metrics and a policy to evaluate.
+SHORT = ["--env", "PandaReach-v0", "--preset", "small", "--timesteps", "100", "--eval-freq", "50",
+         "--eval-episodes", "2", "--no-progress"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> RunDir:
+    out = tmp_path_factory.mktemp("short") / "run"
+    assert train.main([*SHORT, "--strategy", "future", "--out", str(out)]) == 0
+    return RunDir(out)
+
+
+def test_a_run_directory_names_its_configuration_everywhere(short_run: RunDir) -> None:
+    config = short_run.read_config_json()
+    assert (config["env_id"], config["strategy"], config["preset"]) == ("PandaReach-v0", "future", "small")
+    assert config["distance_threshold"] == 0.05 and config["rotation_threshold"] is None  # the task's defaults
+    assert config["preset_values"]["net_arch"] == [256, 256]
+    assert config["strategy_class"] == "baselines.strategies.FutureHerReplayBuffer"
+    assert {"stable-baselines3", "sb3-contrib", "torch", "gymnasium", "mujoco"} <= config["versions"].keys()
+    header, *lines = short_run.metrics_csv.read_text().splitlines()
+    assert header.startswith("env_id,strategy,preset,distance_threshold,rotation_threshold,seed,timesteps")
+    assert [line.split(",")[:3] for line in lines] == [["PandaReach-v0", "future", "small"]] * 3
+    assert [row["timesteps"] for row in short_run.read_metrics()["evaluations"]] == [0, 50, 100]
+    assert short_run.final_model.exists() and any(short_run.tensorboard.rglob("events.out.tfevents.*"))
+
+
+def test_eval_writes_a_precision_curve(short_run: RunDir, capsys: pytest.CaptureFixture[str]) -> None:
+    code = evaluate.main([str(short_run.path), "--thresholds", "0.2,0.05,0.01", "--episodes", "3"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "PandaReach-v0 future [small]" in out and "0.01" in out
+    results = json.loads((short_run.path / "precision_curve.json").read_text())["results"]
+    assert [row["distance_threshold"] for row in results] == [0.2, 0.05, 0.01]
+    success = [row["success_rate"] for row in results]
+    assert success == sorted(success, reverse=True)  # same episodes: a looser threshold never does worse
+    assert (short_run.path / "precision_curve.csv").read_text().count("\n") == 4
+    assert (short_run.path / "precision_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_draws_learning_curves(short_run: RunDir, tmp_path: Path) -> None:
+    assert plot.main([str(short_run.path), "--out", str(tmp_path / "curves.png")]) == 0
+    assert (tmp_path / "curves.png").stat().st_size > 1000
+
+
+def _error(argv: list[str], capsys: pytest.CaptureFixture[str], module=train) -> str:
+    assert module.main(argv) == 2
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    return captured.err
+
+
+def test_user_errors_are_one_clear_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = str(tmp_path / "x")
+    assert "unknown environment 'Nope-v0'" in _error([*SHORT, "--env", "Nope-v0", "--out", out], capsys)
+    err = _error([*SHORT, "--strategy", "nope", "--out", out], capsys)
+    assert "unknown HER strategy 'nope'" in err and "next_future" in err
+    assert "unknown preset 'huge'" in _error([*SHORT, "--preset", "huge", "--out", out], capsys)
+    assert "no orientation goal" in _error([*SHORT, "--rotation-threshold", "0.1", "--out", out], capsys)
+    assert "needs --env and --timesteps" in _error(["--out", out], capsys)
+    assert "holds no run" in _error(["--out", out, "--resume"], capsys)
+    assert "cannot import strategy plugin" in _error([*SHORT, "--plugin", "no_such_module", "--out", out], capsys)
+    assert "no run configuration" in _error([out], capsys, module=evaluate)
+    with pytest.raises(SystemExit) as exit_info:
+        train.main([*SHORT, "--out", out, "--bogus"])
+    assert exit_info.value.code == 2 and "unrecognized arguments: --bogus" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        train.main([*SHORT, "--out", out, "--timesteps", "-5"])
+    assert "must be a positive integer" in capsys.readouterr().err
+
+
+def test_existing_runs_are_protected(short_run: RunDir, capsys: pytest.CaptureFixture[str]) -> None:
+    assert "is not empty" in _error([*SHORT, "--out", str(short_run.path)], capsys)
+    err = _error(["--out", str(short_run.path), "--resume", "--strategy", "next_future"], capsys)
+    assert "has strategy='future'" in err
+
+
+@pytest.mark.parametrize("damaged", ["model.zip", "replay_buffer.pkl"])
+def test_a_truncated_checkpoint_is_reported(
+    damaged: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    assert train.main([*SHORT, "--out", str(out)]) == 0
+    file = RunDir(out).latest_checkpoint() / damaged
+    file.write_bytes(file.read_bytes()[: file.stat().st_size // 2])
+    err = _error(["--out", str(out), "--resume", "--timesteps", "150"], capsys)
+    assert "is corrupt or unreadable" in err and damaged in err
+
+
+def test_ppb_has_train_and_eval(tmp_path: Path) -> None:
+    from panda_precision_bench.cli import build_parser
+
+    args = build_parser().parse_args(["train", "--env", "PandaReach-v0", "--timesteps", "10", "--out", "x"])
+    assert args.func is train.run and args.timesteps == 10
+    assert build_parser().parse_args(["eval", "somewhere", "--thresholds", "0.1,0.01"]).thresholds == [0.1, 0.01]
+    for module in ("baselines.train", "baselines.evaluate", "baselines.plot", "baselines.leaderboard"):
+        help_text = subprocess.run(
+            [sys.executable, "-m", module, "--help"], capture_output=True, text=True, check=True
+        )
+        assert "usage:" in help_text.stdout
+
+
+def test_resuming_a_run_killed_before_its_first_checkpoint_starts_it_again(
+    short_run: RunDir, tmp_path: Path
+) -> None:
+    out = tmp_path / "early"
+    out.mkdir()
+    (out / "config.json").write_text(short_run.config_file.read_text())
+    assert train.main(["--out", str(out), "--resume", "--no-progress"]) == 0
+    assert [row["timesteps"] for row in RunDir(out).read_metrics()["evaluations"]] == [0, 50, 100]

@@ -1,0 +1,85 @@
+"""Training runs end to end: the learning test, and resuming a killed run without losing anything."""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from baselines import train
+from baselines.rundir import RunDir
+from baselines.training import load_policy
+
+pytest.importorskip("panda_precision_bench")
+
+
+@pytest.mark.slow
+def test_next_future_tqc_learns_reach_at_1cm(tmp_path: Path) -> None:
+    """The ``small`` preset learns PandaReach-v0 at a 1 cm threshold within 6000 env steps.
+
+    The run is trained to 4000 steps, then extended with ``--resume --timesteps`` 1000 steps at a time until
+    an evaluation reaches 0.9 (seeds 0-2 got there at 4000-5000 steps), which keeps the test near 2 minutes
+    on 2 CPU cores and exercises extending a finished run.
+    """
+    out = tmp_path / "reach"
+    flags = ["--env", "PandaReach-v0", "--strategy", "next_future", "--distance-threshold", "0.01",
+             "--preset", "small", "--seed", "0", "--eval-freq", "500", "--eval-episodes", "20"]  # fmt: skip
+    for budget in (4000, 5000, 6000):
+        start = [] if budget == 4000 else ["--resume"]
+        assert train.main([*flags, *start, "--timesteps", str(budget), "--out", str(out), "--no-progress"]) == 0
+        rows = RunDir(out).read_metrics()["evaluations"]
+        assert [row["timesteps"] for row in rows] == list(range(0, budget + 1, 500))
+        if max(row["success_rate"] for row in rows) >= 0.9:
+            break
+    assert max(row["success_rate"] for row in rows) >= 0.9, rows
+
+
+def _train_command(out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "baselines.train", "--out", str(out), "--no-progress", "--device", "cpu", *extra]
+
+
+def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    run = RunDir(out)
+    flags = ["--env", "PandaReach-v0", "--strategy", "future", "--preset", "small", "--seed", "3",
+             "--timesteps", "1600", "--eval-freq", "200", "--eval-episodes", "2"]  # fmt: skip
+    process = subprocess.Popen(_train_command(out, *flags), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:  # kill it once it has checkpointed during training (learning starts at step 1000)
+        deadline = time.monotonic() + 300
+        while run.latest_checkpoint() is None or run.latest_checkpoint().name < "step_0000001200":
+            assert process.poll() is None, process.stdout.read().decode()
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+    finally:
+        os.kill(process.pid, signal.SIGKILL)
+        process.wait()
+    killed_at = json.loads((run.latest_checkpoint() / "state.json").read_text())["num_timesteps"]
+    rows_before = run.read_metrics()["evaluations"]
+    assert 1200 <= killed_at < 1600 and not run.read_metrics()["complete"]
+    assert not run.final_model.exists()
+
+    result = subprocess.run(_train_command(out, "--resume"), capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+
+    metrics = run.read_metrics()
+    assert metrics["complete"]
+    rows = metrics["evaluations"]
+    assert [row["timesteps"] for row in rows] == list(range(0, 1601, 200))
+    assert rows[: len(rows_before)] == [row for row in rows_before if row["timesteps"] <= killed_at]
+    assert run.metrics_csv.read_text().count("\n") == len(rows) + 1
+    assert run.read_config_json()["resumes"][0]["at_timesteps"] == killed_at
+
+    assert load_policy(run.final_model).num_timesteps == 1600
+    with open(run.latest_checkpoint() / "replay_buffer.pkl", "rb") as file:
+        buffer = pickle.load(file)
+    assert buffer.pos == 1600 and (buffer.ep_length[:1600] == 50).all()  # every transition, in whole episodes
+
+    again = subprocess.run(_train_command(out, "--resume"), capture_output=True, text=True)
+    assert again.returncode == 0 and run.read_metrics()["evaluations"] == rows  # a finished run stays as it is
