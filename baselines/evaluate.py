@@ -40,7 +40,8 @@ def thresholds_list(text: str) -> list[float]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``eval`` flags to ``parser``."""
-    from baselines.train import positive_float, positive_int
+    from baselines.train import positive_float
+    from panda_precision_bench.cli import positive_int
 
     parser.add_argument("run_dir", metavar="DIR", help="run directory written by train")
     parser.add_argument(

@@ -313,7 +313,7 @@ def _command(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from baselines.train import positive_int
+    from panda_precision_bench.cli import positive_int
 
     parser = argparse.ArgumentParser(prog="python -m baselines.leaderboard", description=__doc__.splitlines()[0])
     parser.add_argument("--dir", default="leaderboard", help="leaderboard directory (default ./leaderboard)")

@@ -14,7 +14,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 from baselines.strategies import Strategy
@@ -71,39 +71,25 @@ class Preset:
         return values
 
 
-PRESETS: dict[str, Preset] = {
-    preset.name: preset
-    for preset in (
-        Preset(
-            name="paper",
-            net_arch=(512, 512, 512),
-            n_critics=2,
-            learning_rate=1e-3,
-            batch_size=2048,
-            buffer_size=1_000_000,
-            gamma=0.99,
-            tau=0.05,
-            learning_starts=1000,
-            train_freq=1,
-            gradient_steps=1,
-            n_sampled_goal=4,
-        ),
-        Preset(
-            name="small",
-            net_arch=(256, 256),
-            n_critics=2,
-            learning_rate=1e-3,
-            batch_size=256,
-            buffer_size=200_000,
-            gamma=0.99,
-            tau=0.05,
-            learning_starts=1000,
-            train_freq=1,
-            gradient_steps=1,
-            n_sampled_goal=4,
-        ),
-    )
-}
+#: The paper's values (Implementation Details), with RL Baselines3 Zoo's TQC values for panda-gym for the rest.
+PAPER = Preset(
+    name="paper",
+    net_arch=(512, 512, 512),
+    n_critics=2,
+    learning_rate=1e-3,
+    batch_size=2048,
+    buffer_size=1_000_000,
+    gamma=0.99,
+    tau=0.05,
+    learning_starts=1000,
+    train_freq=1,
+    gradient_steps=1,
+    n_sampled_goal=4,
+)
+#: The same algorithm scaled down to train on 2 CPU cores.
+SMALL = replace(PAPER, name="small", net_arch=(256, 256), batch_size=256, buffer_size=200_000)
+
+PRESETS: dict[str, Preset] = {preset.name: preset for preset in (PAPER, SMALL)}
 
 
 def get_preset(name: str) -> Preset:

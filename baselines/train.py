@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from baselines.errors import UserError, run_command
+from panda_precision_bench.cli import positive_int
 
 if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
     from baselines.rundir import RunConfig, RunDir
@@ -34,13 +35,6 @@ DEFAULTS = {
     "eval_episodes": 20,
     "n_envs": 1,
 }
-
-
-def positive_int(text: str) -> int:
-    value = int(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
-    return value
 
 
 def positive_float(text: str) -> float:

@@ -118,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="run episodes with the scripted oracle or random actions")
     demo.add_argument("env", help=f"environment id, one of: {', '.join(TASKS)}")
     demo.add_argument("--policy", choices=("scripted", "random"), default="scripted")
-    demo.add_argument("--episodes", type=_positive_int, default=10)
+    demo.add_argument("--episodes", type=positive_int, default=10)
     demo.add_argument("--seed", type=int, default=0, help="seed of the first episode (then +1 each)")
     demo.add_argument("--distance-threshold", type=float, help="success radius in metres")
     demo.add_argument("--rotation-threshold", type=float, help="success angle in radians (orientation tasks)")
@@ -138,7 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
+    """argparse type: a positive integer."""
     value = int(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
