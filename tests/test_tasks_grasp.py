@@ -12,7 +12,8 @@ from panda_precision_bench.env import MAX_HAND_YAW
 from panda_precision_bench.goals import quaternion_yaw
 from panda_precision_bench.robot import FINGER_GRASP_SOLREF, FINGER_GRASP_SOLREFFRICTION
 from panda_precision_bench.scripted import run_episode, scripted_policy
-from panda_precision_bench.scripted.pick import grasp_yaw, wrap_angle
+from panda_precision_bench.scripted.common import wrap_angle
+from panda_precision_bench.scripted.pick import grasp_yaw
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
 from panda_precision_bench.tasks.pick_and_place import GOAL_IN_AIR_PROBABILITY, GOAL_MAX_LIFT
 from panda_precision_bench.tasks.pick_and_place_rotate import YAW_RANGE

@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 
 from panda_precision_bench.env import PandaGoalEnv
-from panda_precision_bench.scripted.common import move_action
-from panda_precision_bench.scripted.push_and_rotate import PosePusher, leading_span, wrap_angle
+from panda_precision_bench.scripted.common import move_action, wrap_angle
+from panda_precision_bench.scripted.push_and_rotate import PosePusher, leading_span
 from panda_precision_bench.scripted.pushing import approach, with_hand
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
 

@@ -14,7 +14,7 @@ import numpy as np
 from panda_precision_bench.env import MAX_HAND_YAW, PandaGoalEnv
 from panda_precision_bench.goals import quaternion_yaw
 from panda_precision_bench.robot import MAX_FINGER_OPENING
-from panda_precision_bench.scripted.common import move_action
+from panda_precision_bench.scripted.common import move_action, wrap_angle
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
 
 CUBE_SIZE = 2 * CUBE_HALF_SIZE
@@ -25,11 +25,6 @@ YAW_TOLERANCE = 0.03
 #: Height of a carried cube's bottom above the table while it travels to a PickAndPlace goal (no dragging).
 PICK_CLEARANCE = 0.02
 _OPEN, _CLOSE = 1.0, -1.0
-
-
-def wrap_angle(angle: float) -> float:
-    """``angle`` wrapped into [-pi, pi)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 class GraspSkills:

@@ -8,14 +8,9 @@ import numpy as np
 
 from panda_precision_bench.env import PandaGoalEnv
 from panda_precision_bench.goals import quaternion_yaw
-from panda_precision_bench.scripted.common import move_action
+from panda_precision_bench.scripted.common import move_action, wrap_angle
 from panda_precision_bench.scripted.pushing import PAD_HALF_EXTENT, approach, with_hand
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
-
-
-def wrap_angle(angle: float) -> float:
-    """``angle`` in [-pi, pi)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def _unit(angle: float) -> np.ndarray:
