@@ -20,9 +20,8 @@ from panda_precision_bench.robot import (
     FINGER_PAD_FRICTION,
     ROBOT_PREFIX,
 )
-from panda_precision_bench.tasks.base import Task
-from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, FreeBody, add_free_box, add_goal_marker
-from panda_precision_bench.tasks.push import table_point
+from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, add_free_box, add_goal_marker
+from panda_precision_bench.tasks.push import PushTask, table_point
 
 #: Largest height of the cube's bottom face above the table at the goal (panda-gym's ``goal_z_range``).
 GOAL_MAX_LIFT = 0.2
@@ -60,9 +59,9 @@ def ghost_rgba(rgba: tuple[float, float, float, float]) -> tuple[float, float, f
     return (*rgba[:3], 0.3)
 
 
-class PickAndPlaceTask(Task):
-    """Cube uniform on Push's +-15 cm square, axis-aligned; goal: a cube-centre position from
-    :func:`lifted_goal`. The fingers move by default."""
+class PickAndPlaceTask(PushTask):
+    """:class:`PushTask`'s cube and start (uniform on the +-15 cm square, axis-aligned), with graspable
+    contacts; goal: a cube-centre position from :func:`lifted_goal`. The fingers move by default."""
 
     block_gripper_default = False
 
@@ -71,17 +70,5 @@ class PickAndPlaceTask(Task):
         add_grasp_contacts(spec, "cube")
         add_goal_marker(spec, 0, mujoco.mjtGeom.mjGEOM_BOX, [CUBE_HALF_SIZE] * 3, ghost_rgba(CUBE_RGBA))
 
-    def bind_objects(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        self.cube = FreeBody(model, data, "cube")
-
-    def reset_objects(self, rng: np.random.Generator) -> None:
-        self.cube.set_pose(table_point(rng, CUBE_HALF_SIZE))
-
     def sample_goal(self, rng: np.random.Generator) -> np.ndarray:
         return lifted_goal(rng)
-
-    def achieved_goal(self) -> np.ndarray:
-        return self.cube.position.copy()
-
-    def observation(self) -> np.ndarray:
-        return self.cube.state()

@@ -41,6 +41,3 @@ class PickAndPlaceRotateTask(PickAndPlaceTask):
 
     def sample_goal(self, rng: np.random.Generator) -> np.ndarray:
         return np.concatenate([lifted_goal(rng), yaw_quaternion(rng.uniform(-YAW_RANGE, YAW_RANGE))])
-
-    def achieved_goal(self) -> np.ndarray:
-        return np.concatenate([self.cube.position, self.cube.quaternion])

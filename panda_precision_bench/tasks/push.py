@@ -23,7 +23,10 @@ def table_point(
 
 
 class PushTask(Task):
-    """Cube and goal uniform in +-15 cm around the table centre, on the table; goal = cube position."""
+    """Cube and goal uniform in +-15 cm around the table centre, on the table; goal = cube position.
+
+    The base of the other one-cube tasks, which change the scene, the start pose and the goal sampling.
+    """
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_free_box(spec, "cube")
@@ -42,6 +45,9 @@ class PushTask(Task):
         return self._table_point(rng)
 
     def achieved_goal(self) -> np.ndarray:
+        """The cube's position, followed by its quaternion where the goal has an orientation."""
+        if self.goal_layout.has_orientation:
+            return np.concatenate([self.cube.position, self.cube.quaternion])
         return self.cube.position.copy()
 
     def observation(self) -> np.ndarray:

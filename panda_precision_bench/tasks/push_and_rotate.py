@@ -36,6 +36,3 @@ class PushAndRotateTask(PushTask):
 
     def sample_goal(self, rng: np.random.Generator) -> np.ndarray:
         return np.concatenate([table_point(rng, CUBE_HALF_SIZE), yaw_quaternion(rng.uniform(-math.pi, math.pi))])
-
-    def achieved_goal(self) -> np.ndarray:
-        return np.concatenate([self.cube.position, self.cube.quaternion])
