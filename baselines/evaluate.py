@@ -54,7 +54,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--rotation-threshold", type=positive_float, help="rotation threshold in rad (default: the run's)"
     )
-    parser.add_argument("--seed", type=int, help="seed of the evaluation episodes (default: the run's eval seed)")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        help="seed of the evaluation episodes (default: held-out episodes, run seed + 2000000, which neither "
+        "training nor its evaluations saw; run seed + 1000000 gives the training evaluations' episodes)",
+    )
     parser.add_argument("--device", default="auto", help="torch device (default auto)")
 
 
@@ -69,7 +74,7 @@ def _policy_file(run_dir: RunDir) -> Path:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from baselines.evaluation import EVAL_SEED_OFFSET, precision_curve
+    from baselines.evaluation import EVAL_SEED_OFFSET, HELD_OUT_SEED_OFFSET, precision_curve
     from baselines.plotting import plot_precision_curve
     from baselines.rundir import RunDir, atomic_write_json, atomic_write_text
     from baselines.strategies import load_plugins
@@ -84,7 +89,16 @@ def _evaluate(args: argparse.Namespace) -> int:
     policy = _policy_file(run_dir)
     model = load_policy(policy, args.device)
     rotation = config.rotation_threshold if args.rotation_threshold is None else args.rotation_threshold
-    seed = config.seed + EVAL_SEED_OFFSET if args.seed is None else args.seed
+    seed = config.seed + HELD_OUT_SEED_OFFSET if args.seed is None else args.seed
+    training_seed = config.seed + EVAL_SEED_OFFSET
+    if args.seed is None:
+        print(
+            f"evaluating on held-out episodes (seed {seed}); the run's own evaluations used seed {training_seed}"
+        )
+    elif seed == training_seed:
+        print(f"evaluating on the run's own evaluation episodes (seed {seed}), not held-out ones")
+    else:
+        print(f"evaluating on episodes of seed {seed}")
     curve = precision_curve(model, config.env_id, args.thresholds, rotation, args.episodes, seed)
 
     title = (
@@ -100,11 +114,13 @@ def _evaluate(args: argparse.Namespace) -> int:
         {"config": config.to_json(), "policy": str(policy), "eval_seed": seed, "title": title, "results": rows},
     )
     text = io.StringIO()
-    writer = csv.DictWriter(
-        text, fieldnames=[*config.identity(), "trained_distance_threshold", *rows[0]], lineterminator="\n"
-    )
+    identity = {
+        **{key: value for key, value in config.identity().items() if key not in rows[0]},
+        "trained_distance_threshold": config.distance_threshold,
+    }
+    summary = [key for key in rows[0] if key != "outcomes"]  # per-episode outcomes stay in the JSON
+    writer = csv.DictWriter(text, fieldnames=[*identity, *summary], lineterminator="\n", extrasaction="ignore")
     writer.writeheader()
-    identity = {**config.identity(), "trained_distance_threshold": config.distance_threshold}
     writer.writerows({**identity, **row} for row in rows)
     atomic_write_text(run_dir.path / "precision_curve.csv", text.getvalue())
     plot_precision_curve(curve, title, run_dir.path / "precision_curve.png")

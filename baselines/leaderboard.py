@@ -1,37 +1,50 @@
-"""``python -m baselines.leaderboard``: the results table of finished runs, and reproducing its entries.
+"""``python -m baselines.leaderboard``: results anyone can check, computed from committed per-seed evidence.
 
 Commands::
 
+    python -m baselines.leaderboard add RUN_DIR [RUN_DIR ...] [--spec NAME] [--level 0.9] [--allow-dirty]
+    python -m baselines.leaderboard verify       # recompute every row from the evidence; exit 0 iff all agree
+    python -m baselines.leaderboard render       # regenerate results.csv, README.md and the figures
     python -m baselines.leaderboard reproduce SPEC [SPEC ...] [--jobs 2]   # train every seed, then add
-    python -m baselines.leaderboard add RUN_DIR [RUN_DIR ...] [--level 0.9]  # entry from finished runs
-    python -m baselines.leaderboard render                                # regenerate README.md
+
+``leaderboard/evidence/`` holds one directory per entry with a seed file per run (:mod:`baselines.evidence`);
+``results.csv``, ``README.md`` and ``figures/`` are generated from the evidence alone. An entry is one
+configuration: env, thresholds, strategy, preset, budget, evaluation protocol (frequency, episodes), training
+envs, plugins, backend and env dynamics (fingerprint and episode length); anything else different is another
+entry, never a replacement. ``add`` accepts a run only if it is complete, valid, consistent with the other
+seeds and the named spec, from a clean commit (or ``--allow-dirty``, and then marked), and if its final model,
+evaluated again on the recorded episodes of its last evaluation, gives the outcomes its metrics claim.
 
 A SPEC is a JSON file (or the name of one in ``leaderboard/specs/``) stating ``env_id``, ``strategy``,
 ``preset``, ``distance_threshold`` (and ``rotation_threshold`` for orientation tasks), ``seeds``,
-``timesteps`` and optionally ``eval_freq``, ``eval_episodes``, ``n_envs``, ``success_level`` and
-``plugins`` (modules or files registering a user strategy). Entries live in ``leaderboard/results.csv``, one
-row per (env, thresholds, strategy, preset, timesteps); adding an entry with the same key replaces it.
+``timesteps`` and optionally ``eval_freq``, ``eval_episodes``, ``n_envs``, ``success_level`` and ``plugins``.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
 import json
+import math
 import subprocess
 import sys
+from collections import defaultdict
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from baselines.errors import UserError, run_command
-from baselines.metrics import max_success_rate, mean_std_curve, steps_to_success
-from baselines.provenance import utc_now
-from baselines.rundir import RunDir, atomic_write_text
+import numpy as np
 
-__all__ = ["COLUMNS", "entry_from_runs", "main", "render_readme"]
+from baselines.errors import UserError, run_command
+from baselines.evidence import Entry, check_evidence, entry_key, evidence_from_run, read_entries, write_entry
+from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
+from baselines.rundir import RunConfig, RunDir, atomic_write_text
+
+__all__ = ["COLUMNS", "main", "render_outputs", "rows_from_entries", "verify"]
 
 COLUMNS = (
     "env_id",
@@ -40,20 +53,38 @@ COLUMNS = (
     "strategy",
     "preset",
     "timesteps",
-    "seeds",
+    "eval_freq",
     "eval_episodes",
+    "n_envs",
+    "plugins",
+    "backend",
+    "dynamics_fingerprint",
+    "max_episode_steps",
+    "seeds",
     "max_success_mean",
     "max_success_std",
+    "max_success_iqm",
+    "max_success_iqm_low",
+    "max_success_iqm_high",
     "last_success_mean",
     "last_success_std",
+    "last_success_iqm",
+    "last_success_iqm_low",
+    "last_success_iqm_high",
+    "last_final_step_success_mean",
+    "last_final_step_success_std",
     "success_level",
     "steps_to_level_mean_curve",
     "steps_to_level_per_seed",
+    "wall_hours_per_seed",
     "commit",
+    "dirty",
     "date",
     "spec",
+    "entry",
 )
-KEY = ("env_id", "distance_threshold", "rotation_threshold", "strategy", "preset", "timesteps")
+#: Fields of an entry that name the comparison it belongs to (all but the strategy).
+GROUP_FIELDS = tuple(name for name in COLUMNS[: COLUMNS.index("seeds")] if name not in ("strategy", "plugins"))
 SPEC_KEYS = {
     "env_id",
     "strategy",
@@ -69,132 +100,325 @@ SPEC_KEYS = {
     "plugins",
 }
 DEFAULT_LEVEL = 0.9
+#: The strategy every other one is compared with (the paper's baseline).
+REFERENCE_STRATEGY = "future"
+_DEFAULTS = {"eval_freq": 1000, "eval_episodes": 20, "n_envs": 1, "plugins": []}  # those of ppb train
+
+
+# -- rows from evidence ---------------------------------------------------------------------------------------
+def _curve(doc: dict[str, Any], metric: str) -> LearningCurve:
+    evaluations = doc["evaluations"]
+    return LearningCurve(
+        np.array([e["timesteps"] for e in evaluations], dtype=np.int64),
+        np.array([e[metric] for e in evaluations], dtype=float),
+    )
 
 
 def _steps(value: int | None) -> str:
     return "never" if value is None else str(value)
 
 
-def entry_from_runs(runs: Sequence[RunDir], level: float, spec: str = "") -> dict[str, Any]:
-    """The leaderboard row of finished runs of one configuration with different seeds."""
-    if not runs:
-        raise UserError("an entry needs at least one run")
-    configs = [run.read_config() for run in runs]
-    for run, config in zip(runs, configs, strict=True):
-        metrics = run.read_metrics()
-        if not metrics["complete"]:
-            done = metrics["evaluations"][-1]["timesteps"] if metrics["evaluations"] else 0
-            raise UserError(f"{run.path} is not finished (step {done} of {config.timesteps}); resume it first")
-    first = configs[0]
-    fields = (
-        "env_id",
-        "distance_threshold",
-        "rotation_threshold",
-        "strategy",
-        "preset",
-        "timesteps",
-        "eval_freq",
-        "eval_episodes",
-    )
-    for run, config in zip(runs, configs, strict=True):
-        different = [name for name in fields if getattr(config, name) != getattr(first, name)]
-        if different:
-            raise UserError(f"{run.path} differs from {runs[0].path} in {', '.join(different)}")
-    seeds = [config.seed for config in configs]
-    if len(set(seeds)) != len(seeds):
-        raise UserError(f"the runs repeat seeds: {seeds}")
-    curves = [run.learning_curve() for run in runs]
-    max_mean, max_std = max_success_rate(curves)
-    mean_curve, std_curve = mean_std_curve(curves)
-    commits = sorted({run.read_config_json().get("commit", "unknown") for run in runs})
+def _round(value: float) -> float:
+    return round(float(value), 4)
+
+
+def _is_dirty(commit: str) -> bool:
+    return commit == "unknown" or commit.endswith("-dirty")
+
+
+def entry_row(entry: Entry) -> dict[str, Any]:
+    """The ``results.csv`` row of ``entry``: the paper's mean ± std (population) over seeds, rliable's IQM
+    with its 95% interval, the final-step success, sample efficiency and provenance."""
+    from baselines.statistics import iqm_interval
+
+    docs, key = entry.seeds, entry.key
+    curves = [_curve(doc, "success_rate") for doc in docs]
+    maxima = np.array([curve.success.max() for curve in curves])
+    lasts = np.array([curve.success[-1] for curve in curves])
+    final_steps = np.array([doc["evaluations"][-1]["final_success_rate"] for doc in docs])
+    mean_curve, _ = mean_std_curve(curves)
+    max_iqm, lasts_iqm = iqm_interval(maxima), iqm_interval(lasts)
+    commits = sorted({doc["provenance"]["commit"] for doc in docs})
     return {
-        **{name: getattr(first, name) for name in KEY},
-        "seeds": " ".join(str(seed) for seed in sorted(seeds)),
-        "eval_episodes": first.eval_episodes,
-        "max_success_mean": round(max_mean, 4),
-        "max_success_std": round(max_std, 4),
-        "last_success_mean": round(float(mean_curve.success[-1]), 4),
-        "last_success_std": round(float(std_curve[-1]), 4),
-        "success_level": level,
-        "steps_to_level_mean_curve": _steps(steps_to_success(mean_curve, level)),
-        "steps_to_level_per_seed": " ".join(_steps(steps_to_success(curve, level)) for curve in curves),
+        **{name: key[name] for name in COLUMNS[: COLUMNS.index("seeds")] if name != "plugins"},
+        "plugins": " ".join(key["plugins"]),
+        "seeds": " ".join(str(doc["config"]["seed"]) for doc in docs),
+        "max_success_mean": _round(maxima.mean()),
+        "max_success_std": _round(maxima.std()),
+        "max_success_iqm": _round(max_iqm[0]),
+        "max_success_iqm_low": _round(max_iqm[1]),
+        "max_success_iqm_high": _round(max_iqm[2]),
+        "last_success_mean": _round(lasts.mean()),
+        "last_success_std": _round(lasts.std()),
+        "last_success_iqm": _round(lasts_iqm[0]),
+        "last_success_iqm_low": _round(lasts_iqm[1]),
+        "last_success_iqm_high": _round(lasts_iqm[2]),
+        "last_final_step_success_mean": _round(final_steps.mean()),
+        "last_final_step_success_std": _round(final_steps.std()),
+        "success_level": entry.success_level,
+        "steps_to_level_mean_curve": _steps(steps_to_success(mean_curve, entry.success_level)),
+        "steps_to_level_per_seed": " ".join(_steps(steps_to_success(c, entry.success_level)) for c in curves),
+        "wall_hours_per_seed": _round(np.mean([doc["provenance"]["wall_time_s"] for doc in docs]) / 3600),
         "commit": " ".join(commits),
-        "date": utc_now()[:10],
-        "spec": spec,
+        "dirty": "yes" if any(_is_dirty(commit) for commit in commits) else "no",
+        "date": max(doc["provenance"]["created"] for doc in docs)[:10],
+        "spec": entry.spec,
+        "entry": entry.name,
     }
 
 
-def _read_rows(results: Path) -> list[dict[str, str]]:
-    if not results.exists():
-        return []
-    with open(results, newline="", encoding="utf-8") as file:
-        return list(csv.DictReader(file))
+def rows_from_entries(entries: Sequence[Entry]) -> list[dict[str, Any]]:
+    rows = [entry_row(entry) for entry in entries]
+    rows.sort(key=lambda r: (r["env_id"], -float(r["distance_threshold"]), r["preset"], r["entry"]))
+    return rows
 
 
-def _row_key(row: dict[str, Any]) -> tuple[str, ...]:
-    return tuple("" if row[name] is None else str(row[name]) for name in KEY)
-
-
-def add_entry(board: Path, entry: dict[str, Any]) -> None:
-    """Insert ``entry`` into ``board/results.csv`` (replacing a row with the same key) and re-render."""
-    results = board / "results.csv"
-    rows = [row for row in _read_rows(results) if _row_key(row) != _row_key(entry)]
-    rows.append({name: "" if entry[name] is None else entry[name] for name in COLUMNS})
-    rows.sort(key=lambda row: (row["env_id"], -float(row["distance_threshold"]), row["preset"], row["strategy"]))
+def _csv_text(rows: Sequence[dict[str, Any]]) -> str:
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=COLUMNS, lineterminator="\n")
     writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(results, text.getvalue())
-    _write_readme(board, rows)
+    writer.writerows({name: "" if row[name] is None else row[name] for name in COLUMNS} for row in rows)
+    return text.getvalue()
 
 
-def render_readme(rows: Sequence[dict[str, Any]], figures: Sequence[str] = ()) -> str:
-    """``leaderboard/README.md`` for ``rows`` of ``results.csv``, linking the learning-curve ``figures``
-    (file names in ``figures/``)."""
+# -- comparisons ------------------------------------------------------------------------------------------------
+def _groups(entries: Sequence[Entry]) -> dict[tuple, dict[str, Entry]]:
+    """Entries by comparison group (everything but the strategy equal), then by strategy."""
+    groups: dict[tuple, dict[str, Entry]] = defaultdict(dict)
+    for entry in entries:
+        key = entry.key
+        groups[tuple(str(key[name]) for name in GROUP_FIELDS)][entry.key["strategy"]] = entry
+    return dict(sorted(groups.items()))
+
+
+def _group_slug(group: dict[str, Entry]) -> str:
+    """A readable file name stem for a comparison group; the hash tells apart groups that differ only in
+    fields the name leaves out (protocol, training envs, episode length)."""
+    key = next(iter(group.values())).key
+    rotation = "" if key["rotation_threshold"] is None else f"_r{key['rotation_threshold']:g}"
+    digest = hashlib.sha256(json.dumps([str(key[name]) for name in GROUP_FIELDS]).encode()).hexdigest()[:6]
+    return (
+        f"{key['env_id']}_d{key['distance_threshold']:g}{rotation}_{key['preset']}_{key['timesteps']}steps"
+        f"_{key['backend']}_{digest}"
+    )
+
+
+def _maxima(entry: Entry) -> np.ndarray:
+    return np.array([_curve(doc, "success_rate").success.max() for doc in entry.seeds])
+
+
+def comparisons(entries: Sequence[Entry]) -> list[dict[str, Any]]:
+    """P(strategy > future) on max success, per comparison group that has both, with its 95% interval."""
+    from baselines.statistics import probability_of_improvement
+
+    found = []
+    for group in _groups(entries).values():
+        if REFERENCE_STRATEGY not in group:
+            continue
+        reference = group[REFERENCE_STRATEGY]
+        for strategy, entry in sorted(group.items()):
+            if strategy == REFERENCE_STRATEGY:
+                continue
+            p, low, high = probability_of_improvement(
+                _maxima(entry).reshape(-1, 1), _maxima(reference).reshape(-1, 1)
+            )
+            found.append({"group": _group_slug(group), "strategy": strategy, "p": p, "low": low, "high": high})
+    return found
+
+
+def _aggregate_scores(entries: Sequence[Entry]) -> dict[str, np.ndarray]:
+    """Per strategy, the ``(runs, tasks)`` max-success matrix over the comparison groups that have every
+    strategy with the same number of seeds (rliable's matrices need equal runs per task)."""
+    groups = [g for g in _groups(entries).values() if len(g) > 1]
+    strategies = sorted(set.intersection(*(set(g) for g in groups))) if groups else []
+    scores: dict[str, list[np.ndarray]] = {strategy: [] for strategy in strategies}
+    for group in groups:
+        columns = [_maxima(group[strategy]) for strategy in strategies]
+        if len({len(column) for column in columns}) == 1:
+            for strategy, column in zip(strategies, columns, strict=True):
+                scores[strategy].append(column)
+    return {s: np.stack(c, axis=1) for s, c in scores.items() if c} if len(strategies) > 1 else {}
+
+
+# -- README and figures -------------------------------------------------------------------------------------
+def _thresholds(row: dict[str, Any]) -> str:
+    rotation = row["rotation_threshold"]
+    return f"{row['distance_threshold']:g} m" + ("" if rotation in (None, "") else f", {rotation:g} rad")
+
+
+def _interval_text(value: float, low: float, high: float) -> str:
+    return f"{value:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def _row_interval(row: dict[str, Any], name: str) -> str:
+    return _interval_text(row[name], row[f"{name}_low"], row[f"{name}_high"])
+
+
+def render_readme(
+    rows: Sequence[dict[str, Any]], compared: Sequence[dict[str, Any]], aggregate: dict, figures: Sequence[str]
+) -> str:
+    """``leaderboard/README.md``: the rows, the comparisons, the aggregate and the figure links."""
     lines = [
         "# Leaderboard",
         "",
-        "TQC + HER on panda_precision_bench tasks. Generated by `python -m baselines.leaderboard` from",
-        "`results.csv`; do not edit by hand.",
+        "TQC + HER on panda_precision_bench tasks. Generated by `python -m baselines.leaderboard render` from the",
+        "per-seed evidence in `evidence/` alone; `python -m baselines.leaderboard verify` recomputes every number",
+        "below from it (CI runs it). Do not edit by hand.",
         "",
-        "Metrics (defined in `baselines/metrics.py`): *max success* is, per seed, the maximum over the",
-        "periodic evaluations of the success rate (fraction of evaluation episodes in which the goal is reached",
-        "at least once), then mean ± std (population) over seeds; *last success* is the same for the last",
-        "evaluation; *steps to level* is the first evaluated env-step count at which the success rate reaches",
-        "the level, on the seed-mean curve and per seed (`never` if not reached within the budget). The preset",
-        "names the hyperparameters (`baselines/presets.py`): results of different presets are not comparable.",
+        "Metrics (`baselines/metrics.py`, `baselines/statistics.py`). *Success rate*: the fraction of evaluation",
+        "episodes in which the goal is reached at least once (the paper's). *Max success*: per seed, the maximum",
+        "over the periodic evaluations; *last success*: the last evaluation's. Each as the paper reports it, mean",
+        "± std (population) over seeds, and as rliable's interquartile mean (IQM) with a 95% stratified-bootstrap",
+        "interval. *Final-step success*: the fraction of episodes whose last step is a success, at the last",
+        "evaluation. *Steps to level*: the first evaluated env-step count at which the seed-mean success rate",
+        "reaches the level (`never` within the budget). *Protocol*: evaluation every N steps x episodes per",
+        "evaluation; *dynamics*: the env's dynamics fingerprint and episode length (`verify` marks rows whose",
+        "fingerprint differs from today's envs as stale). Rows of different presets, protocols, backends or",
+        "dynamics are different entries, and results of different presets are not comparable.",
         "",
-        "Reproduce an entry: `python -m baselines.leaderboard reproduce SPEC` (the spec column names a file in",
-        "`leaderboard/specs/`). Add your own: train the seeds with `ppb train`, then",
-        "`python -m baselines.leaderboard add RUN_DIR...`.",
+        "Add your own: train the seeds with `ppb train`, then `python -m baselines.leaderboard add RUN_DIR...`;",
+        "reproduce an entry: `python -m baselines.leaderboard reproduce SPEC` (`specs/`).",
         "",
-        "| env | distance (m) | rotation (rad) | strategy | preset | steps | seeds | max success | last success "
-        "| level | steps to level (mean curve) | per seed | commit | date | spec |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| env | thresholds | strategy | preset | steps | protocol | backend | dynamics | seeds "
+        "| max success (mean ± std) | max success IQM [95% CI] | last success IQM [95% CI] "
+        "| final-step success (last eval) | steps to level | commit | spec |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
+        dirty = " (dirty)" if row["dirty"] == "yes" else ""
         lines.append(
-            f"| {row['env_id']} | {row['distance_threshold']} | {row['rotation_threshold'] or '-'} "
-            f"| {row['strategy']} | {row['preset']} | {row['timesteps']} | {row['seeds']} "
-            f"| {float(row['max_success_mean']):.2f} ± {float(row['max_success_std']):.2f} "
-            f"| {float(row['last_success_mean']):.2f} ± {float(row['last_success_std']):.2f} "
-            f"| {row['success_level']} | {row['steps_to_level_mean_curve']} | {row['steps_to_level_per_seed']} "
-            f"| {row['commit']} | {row['date']} | {row['spec'] or '-'} |"
+            f"| {row['env_id']} | {_thresholds(row)} | {row['strategy']} | {row['preset']} | {row['timesteps']} "
+            f"| {row['eval_freq']} x {row['eval_episodes']} | {row['backend']} "
+            f"| `{row['dynamics_fingerprint']}` T={row['max_episode_steps']} | {row['seeds']} "
+            f"| {row['max_success_mean']:.2f} ± {row['max_success_std']:.2f} "
+            f"| {_row_interval(row, 'max_success_iqm')} "
+            f"| {_row_interval(row, 'last_success_iqm')} "
+            f"| {row['last_final_step_success_mean']:.2f} ± {row['last_final_step_success_std']:.2f} "
+            f"| {row['steps_to_level_mean_curve']} (level {row['success_level']}; per seed "
+            f"{row['steps_to_level_per_seed']}) | {row['commit']}{dirty} | {row['spec'] or '-'} |"
         )
+    if compared:
+        lines += [
+            "",
+            f"Probability of improvement over `{REFERENCE_STRATEGY}` on max success (rliable; the probability",
+            "that a run of the strategy beats a run of the reference on the same task, ties counting half):",
+            "",
+            "| comparison | strategy | P(strategy > future) [95% CI] |",
+            "|---|---|---|",
+        ]
+        lines += [
+            f"| {c['group']} | {c['strategy']} | {_interval_text(c['p'], c['low'], c['high'])} |" for c in compared
+        ]
+    if aggregate:
+        lines += [
+            "",
+            "Aggregate over tasks (IQM of max success over all runs of the comparisons that have every strategy):",
+            "",
+            "| strategy | IQM of max success [95% CI] |",
+            "|---|---|",
+        ]
+        lines += [f"| {name} | {_interval_text(*values)} |" for name, values in sorted(aggregate.items())]
     if figures:
-        lines += ["", "Learning curves (`python -m baselines.plot RUN_DIR... --out figures/NAME.png`):", ""]
+        lines += ["", "Figures (learning curves: seed mean ± 1 std, from the evidence):", ""]
         lines += [f"![{Path(name).stem}](figures/{name})" for name in figures]
     return "\n".join(lines) + "\n"
 
 
-def _write_readme(board: Path, rows: Sequence[dict[str, Any]]) -> None:
-    figures = sorted(path.name for path in (board / "figures").glob("*.png"))
-    atomic_write_text(board / "README.md", render_readme(rows, figures))
+@dataclass(frozen=True)
+class _Outputs:
+    """Everything the evidence generates, and the evidence's problems."""
+
+    entries: list[Entry]
+    problems: list[str]
+    csv_text: str
+    readme: str
+    scores: dict[str, np.ndarray]
+    figures: list[str]
 
 
+def _outputs(board: Path) -> _Outputs:
+    from baselines.statistics import aggregate_iqm
+
+    entries, problems = read_entries(board / "evidence")
+    rows = rows_from_entries(entries)
+    scores = _aggregate_scores(entries)
+    aggregate = aggregate_iqm(scores) if scores else {}
+    figures = [f"{_group_slug(group)}.png" for group in _groups(entries).values()]
+    figures += ["performance_profiles.png"] if scores else []
+    readme = render_readme(rows, comparisons(entries), aggregate, figures)
+    return _Outputs(entries, problems, _csv_text(rows), readme, scores, figures)
+
+
+def _plot_figures(board: Path, entries: Sequence[Entry], scores: dict) -> None:
+    from baselines.plotting import plot_curve_panel
+    from baselines.statistics import plot_performance_profiles
+
+    figures = board / "figures"
+    for stale in figures.glob("*.png"):
+        stale.unlink()
+    for group in _groups(entries).values():
+        lines = {
+            f"{strategy} ({len(entry.seeds)} seeds)": [_curve(doc, "success_rate") for doc in entry.seeds]
+            for strategy, entry in sorted(group.items())
+        }
+        key = next(iter(group.values())).key
+        title = f"{key['env_id']} at {_thresholds(key)} [{key['preset']}, {key['backend']}]"
+        plot_curve_panel(lines, title, figures / f"{_group_slug(group)}.png")
+    if scores:
+        plot_performance_profiles(scores, figures / "performance_profiles.png", "max success rate tau")
+
+
+def render_outputs(board: Path) -> None:
+    """Regenerate ``results.csv``, ``README.md`` and ``figures/`` from ``board/evidence``."""
+    outputs = _outputs(board)
+    if outputs.problems:
+        raise UserError("the evidence has problems:\n  " + "\n  ".join(outputs.problems))
+    atomic_write_text(board / "results.csv", outputs.csv_text)
+    atomic_write_text(board / "README.md", outputs.readme)
+    _plot_figures(board, outputs.entries, outputs.scores)
+
+
+def _today_fingerprints(entries: Sequence[Entry]) -> dict[str, str]:
+    from baselines.provenance import dynamics
+
+    return {
+        env_id: dynamics(env_id)["dynamics_fingerprint"] for env_id in sorted({e.key["env_id"] for e in entries})
+    }
+
+
+def verify(board: Path) -> tuple[list[str], list[str]]:
+    """``(problems, stale)``: every disagreement between the evidence and the generated files, and the
+    entries whose dynamics fingerprint differs from today's envs."""
+    outputs = _outputs(board)
+    entries, problems = outputs.entries, outputs.problems
+    for name, text in (("results.csv", outputs.csv_text), ("README.md", outputs.readme)):
+        path = board / name
+        if not path.exists() or path.read_text(encoding="utf-8") != text:
+            problems.append(f"{path}: differs from what the evidence gives (run `render`)")
+    for name in outputs.figures:
+        if not (board / "figures" / name).exists():
+            problems.append(f"{board / 'figures' / name}: missing (run `render`)")
+    for entry in entries:
+        commits = {doc["provenance"]["commit"] for doc in entry.seeds}
+        meta = json.loads((board / "evidence" / entry.name / "entry.json").read_text(encoding="utf-8"))
+        if any(_is_dirty(commit) for commit in commits) and not meta.get("allow_dirty"):
+            problems.append(f"{entry.name}: dirty or unknown commit {sorted(commits)} without allow_dirty")
+    today = _today_fingerprints(entries)
+    stale = [
+        f"{entry.name}: dynamics {entry.key['dynamics_fingerprint']}, today's {entry.key['env_id']} has "
+        f"{today[entry.key['env_id']]}"
+        for entry in entries
+        if entry.key["dynamics_fingerprint"] != today[entry.key["env_id"]]
+    ]
+    return problems, stale
+
+
+# -- adding runs ---------------------------------------------------------------------------------------------
 def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
-    """``(name, spec)`` from a spec file path or the name of a file in ``board/specs``."""
+    """``(name, spec)`` from a spec file path or the name of a file in ``board/specs``, validated."""
+    from baselines.envs import task_spec
+    from baselines.presets import PRESETS
+
     path = Path(name_or_path)
     if not path.is_file():
         path = board / "specs" / f"{name_or_path.removesuffix('.json')}.json"
@@ -205,60 +429,228 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
         raise UserError(f"no spec {name_or_path!r}; known specs: {', '.join(known) or 'none'}") from None
     except ValueError as error:
         raise UserError(f"spec {path} is not valid JSON ({error})") from None
+    if not isinstance(spec, dict):
+        raise UserError(f"spec {path}: not a JSON object")
     missing = {"env_id", "strategy", "preset", "distance_threshold", "seeds", "timesteps"} - spec.keys()
     unknown = spec.keys() - SPEC_KEYS
     if missing or unknown:
         raise UserError(f"spec {path}: missing keys {sorted(missing)}, unknown keys {sorted(unknown)}")
-    if not spec["seeds"] or len(set(spec["seeds"])) != len(spec["seeds"]):
+    seeds = spec["seeds"]
+    if (
+        not isinstance(seeds, list)
+        or not seeds
+        or len(set(seeds)) != len(seeds)
+        or not all(isinstance(seed, int) and not isinstance(seed, bool) for seed in seeds)
+    ):
         raise UserError(f"spec {path}: seeds must be a non-empty list of distinct integers")
+    for name in ("timesteps", "eval_freq", "eval_episodes", "n_envs"):
+        value = spec.get(name, 1)
+        if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
+            raise UserError(f"spec {path}: {name} must be a positive integer, got {value!r}")
+    for name in ("distance_threshold", "rotation_threshold"):
+        value = spec.get(name, 1.0)
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise UserError(f"spec {path}: {name} must be a positive number, got {value!r}")
+    task_spec(spec["env_id"])
+    if spec["preset"] not in PRESETS:
+        raise UserError(f"spec {path}: unknown preset {spec['preset']!r}; known: {', '.join(PRESETS)}")
+    level = spec.get("success_level", DEFAULT_LEVEL)
+    if not isinstance(level, (int, float)) or not 0 < level <= 1:
+        raise UserError(f"spec {path}: success_level must be in (0, 1], got {level!r}")
     return path.stem, spec
 
 
+def _spec_config(spec: dict[str, Any], seed: int) -> dict[str, Any]:
+    """The run configuration that ``spec`` asks for with ``seed``, with ``ppb train``'s defaults filled in."""
+    from baselines.envs import task_spec
+
+    rotation = spec.get("rotation_threshold")
+    if rotation is None and task_spec(spec["env_id"]).has_orientation:
+        rotation = task_spec(spec["env_id"]).rotation_threshold
+    return {
+        "env_id": spec["env_id"],
+        "strategy": spec["strategy"],
+        "preset": spec["preset"],
+        "distance_threshold": spec["distance_threshold"],
+        "rotation_threshold": rotation,
+        "seed": seed,
+        "timesteps": spec["timesteps"],
+        **{name: spec.get(name, default) for name, default in _DEFAULTS.items()},
+    }
+
+
+def _differences(config: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
+    return [
+        f"{name} {config.get(name)!r} (spec: {value!r})"
+        for name, value in wanted.items()
+        if (list(config.get(name)) if name == "plugins" else config.get(name)) != value
+    ]
+
+
+def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
+    """Outcomes of the run's final model on the recorded episodes of its last evaluation, against the recorded
+    ones (empty if they agree)."""
+    from baselines.evaluation import evaluate, make_eval_env
+    from baselines.training import load_policy
+
+    config = RunConfig.from_json(doc["config"])
+    last = doc["evaluations"][-1]
+    model = load_policy(run.final_model, device)
+    env = make_eval_env(config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold)
+    try:
+        result = evaluate(model, env, config.eval_episodes, last["eval_seed"])
+    finally:
+        env.close()
+    again = [outcome.as_list() for outcome in result.outcomes]
+    for recorded, measured in zip(last["outcomes"], again, strict=True):
+        if recorded[:4] != measured[:4] or abs(recorded[4] - measured[4]) > 1e-4:
+            return [
+                f"{run.path}: evaluations[-1].outcomes: the final model gives {measured} for episode "
+                f"{recorded[:2]}, the metrics claim {recorded}"
+            ]
+    return []
+
+
+def validate_runs(
+    runs: Sequence[RunDir], spec: tuple[str, dict[str, Any]] | None, allow_dirty: bool, device: str = "cpu"
+) -> list[dict[str, Any]]:
+    """The seed files of ``runs`` if every check passes; otherwise :class:`UserError` listing every rejected
+    run with the field at fault."""
+    from baselines.strategies import load_plugins
+
+    problems: list[str] = []
+    docs: list[tuple[RunDir, dict[str, Any]]] = []
+    for run in runs:
+        if not run.exists():
+            problems.append(f"{run.path}: config.json: not a run directory")
+            continue
+        metrics = run.read_metrics() if run.metrics_json.exists() else {"complete": False, "evaluations": []}
+        if not metrics["complete"]:
+            problems.append(f"{run.path}: metrics.json complete: false (resume the run first)")
+            continue
+        if not run.final_model.exists():
+            problems.append(f"{run.path}: final_model.zip: missing")
+            continue
+        try:
+            doc = evidence_from_run(run)
+        except UserError as error:
+            problems.append(str(error))
+            continue
+        found = check_evidence(doc, str(run.path))
+        commit = doc["provenance"].get("commit", "unknown")
+        if _is_dirty(str(commit)) and not allow_dirty:
+            found.append(f"{run.path}: provenance.commit: {commit} is dirty or unknown (--allow-dirty to add it)")
+        if spec is not None and not found:
+            name, values = spec
+            if doc["config"]["seed"] not in values["seeds"]:
+                found.append(f"{run.path}: config.seed: {doc['config']['seed']} is not a seed of spec {name}")
+            different = _differences(doc["config"], _spec_config(values, doc["config"]["seed"]))
+            found += [f"{run.path}: config.{difference}" for difference in different]
+        problems += found
+        if not found:
+            docs.append((run, doc))
+    if docs:
+        first_key = entry_key(docs[0][1])
+        for run, doc in docs[1:]:
+            key = entry_key(doc)
+            different = [name for name in key if key[name] != first_key[name]]
+            if different:
+                problems.append(f"{run.path}: {', '.join(different)}: differ from {docs[0][0].path}")
+        seeds = [doc["config"]["seed"] for _, doc in docs]
+        if len(set(seeds)) != len(seeds):
+            problems.append(f"config.seed: the runs repeat seeds {sorted(seeds)}")
+    if not problems:
+        for run, doc in docs:
+            load_plugins(tuple(doc["config"]["plugins"]))
+            problems += _reevaluate(run, doc, device)
+    if problems:
+        raise UserError("rejected:\n  " + "\n  ".join(problems))
+    return [doc for _, doc in docs]
+
+
+def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float | None, allow_dirty: bool) -> Entry:
+    """Validate ``runs``, write their evidence (adding to the entry of their configuration), and re-render."""
+    spec = load_spec(board, spec_name) if spec_name else None
+    if level is None:
+        level = spec[1].get("success_level", DEFAULT_LEVEL) if spec else DEFAULT_LEVEL
+    if not 0 < level <= 1:
+        raise UserError(f"--level must be in (0, 1], got {level}")
+    docs = validate_runs(runs, spec, allow_dirty)
+    entries, problems = read_entries(board / "evidence")
+    if problems:
+        raise UserError("the existing evidence has problems (fix them first):\n  " + "\n  ".join(problems))
+    key = entry_key(docs[0])
+    existing = next((entry for entry in entries if entry.key == key), None)
+    if existing is not None:
+        held = {doc["config"]["seed"] for doc in existing.seeds}
+        repeated = sorted(held & {doc["config"]["seed"] for doc in docs})
+        if repeated:
+            raise UserError(f"entry {existing.name} already has seeds {repeated}")
+        if existing.spec != (spec[0] if spec else "") or existing.success_level != level:
+            raise UserError(
+                f"entry {existing.name} has spec {existing.spec!r} and level {existing.success_level}; "
+                "add its other seeds with the same --spec and --level"
+            )
+    directory = write_entry(board / "evidence", docs, spec[0] if spec else "", level)
+    if allow_dirty:
+        meta_file = directory / "entry.json"
+        meta = json.loads(meta_file.read_text(encoding="utf-8"))
+        atomic_write_text(meta_file, json.dumps({**meta, "allow_dirty": True}, indent=2) + "\n")
+    render_outputs(board)
+    return next(entry for entry in read_entries(board / "evidence")[0] if entry.name == directory.name)
+
+
+# -- reproducing specs ---------------------------------------------------------------------------------------
 def _train_command(spec: dict[str, Any], seed: int, run_dir: Path, resume: bool, device: str) -> list[str]:
     command = [sys.executable, "-m", "baselines.train", "--out", str(run_dir), "--no-progress", "--device", device]
     if resume:
         return [*command, "--resume"]
+    config = _spec_config(spec, seed)
     flags = {
-        "--env": spec["env_id"],
-        "--strategy": spec["strategy"],
-        "--preset": spec["preset"],
-        "--distance-threshold": spec["distance_threshold"],
-        "--rotation-threshold": spec.get("rotation_threshold"),
+        "--env": config["env_id"],
+        "--strategy": config["strategy"],
+        "--preset": config["preset"],
+        "--distance-threshold": config["distance_threshold"],
+        "--rotation-threshold": config["rotation_threshold"],
         "--seed": seed,
-        "--timesteps": spec["timesteps"],
-        "--eval-freq": spec.get("eval_freq"),
-        "--eval-episodes": spec.get("eval_episodes"),
-        "--n-envs": spec.get("n_envs"),
+        "--timesteps": config["timesteps"],
+        "--eval-freq": config["eval_freq"],
+        "--eval-episodes": config["eval_episodes"],
+        "--n-envs": config["n_envs"],
     }
     for flag, value in flags.items():
         if value is not None:
             command += [flag, str(value)]
-    for plugin in spec.get("plugins", []):
+    for plugin in config["plugins"]:
         command += ["--plugin", plugin]
     return command
 
 
 def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
-    """``"new"``, ``"resume"`` or ``"done"`` for an existing or missing run directory of ``spec`` and ``seed``."""
+    """``"new"``, ``"resume"`` or ``"done"`` for a run directory of ``spec`` and ``seed``; :class:`UserError` if
+    it holds a run whose configuration or dynamics differ from the spec's in any field."""
+    from baselines.provenance import dynamics
+
     if not run.exists():
         return "new"
-    config = run.read_config()
-    wanted = {
-        "env_id": spec["env_id"],
-        "strategy": spec["strategy"],
-        "preset": spec["preset"],
-        "distance_threshold": spec["distance_threshold"],
-        "seed": seed,
-        "timesteps": spec["timesteps"],
-    }
-    different = [key for key, value in wanted.items() if getattr(config, key) != value]
+    config_json = run.read_config_json()
+    different = _differences(config_json, _spec_config(spec, seed))
+    today = dynamics(spec["env_id"])
+    different += [
+        f"{name} {config_json.get(name)!r} (today's env: {value!r})"
+        for name, value in today.items()
+        if config_json.get(name) != value
+    ]
     if different:
-        raise UserError(f"{run.path} holds a different run ({', '.join(different)} differ); move it away")
+        raise UserError(f"{run.path} holds a different run ({'; '.join(different)}); move it away")
     return "done" if run.metrics_json.exists() and run.read_metrics()["complete"] else "resume"
 
 
-def reproduce(board: Path, specs: Sequence[str], runs_root: Path, jobs: int, device: str) -> None:
-    """Train (or resume, or reuse) every seed of every spec, ``jobs`` trainings at a time, then add entries.
+def reproduce(
+    board: Path, specs: Sequence[str], runs_root: Path, jobs: int, device: str, allow_dirty: bool
+) -> None:
+    """Train (or resume, or reuse) every seed of every spec, ``jobs`` trainings at a time, then add each spec's
+    runs as an entry (a seed already in the leaderboard is not added again).
 
     Trainings are ordered seed by seed across specs (first seed of every spec, then the second, ...), so that
     an interrupted reproduction leaves comparable partial results for every spec."""
@@ -288,27 +680,36 @@ def reproduce(board: Path, specs: Sequence[str], runs_root: Path, jobs: int, dev
         raise UserError(
             "training failed for " + ", ".join(f"{path} (see {path.with_suffix('.log')})" for path in failed)
         )
+    entries, _ = read_entries(board / "evidence")
+    held = {(e.spec, doc["config"]["seed"]) for e in entries for doc in e.seeds}
     for name, spec in loaded:
-        runs = [RunDir(runs_root / name / f"seed{seed}") for seed in spec["seeds"]]
-        entry = entry_from_runs(runs, spec.get("success_level", DEFAULT_LEVEL), spec=name)
-        add_entry(board, entry)
-        print(f"added {name}: max success {entry['max_success_mean']:.2f} ± {entry['max_success_std']:.2f}")
+        runs = [RunDir(runs_root / name / f"seed{seed}") for seed in spec["seeds"] if (name, seed) not in held]
+        if runs:
+            entry = add_runs(board, runs, name, None, allow_dirty)
+            print(f"added {name}: seeds {' '.join(str(d['config']['seed']) for d in entry.seeds)}")
 
 
+# -- command line -------------------------------------------------------------------------------------------
 def _command(args: argparse.Namespace) -> int:
     board = Path(args.dir)
     if args.command == "reproduce":
-        reproduce(board, args.specs, Path(args.runs_root), args.jobs, args.device)
+        reproduce(board, args.specs, Path(args.runs_root), args.jobs, args.device, args.allow_dirty)
     elif args.command == "add":
-        entry = entry_from_runs([RunDir(path) for path in args.run_dirs], args.level, spec=args.spec)
-        add_entry(board, entry)
-        print(
-            f"added {entry['env_id']} {entry['strategy']} [{entry['preset']}]: max success "
-            f"{entry['max_success_mean']:.2f} ± {entry['max_success_std']:.2f}"
-        )
+        entry = add_runs(board, [RunDir(path) for path in args.run_dirs], args.spec, args.level, args.allow_dirty)
+        print(f"added to {entry.name}: seeds {' '.join(str(doc['config']['seed']) for doc in entry.seeds)}")
+    elif args.command == "verify":
+        problems, stale = verify(board)
+        for line in stale:
+            print(f"stale: {line}")
+        if problems:
+            print("verify failed:\n  " + "\n  ".join(problems), file=sys.stderr)
+            return 1
+        n_entries = len(read_entries(board / "evidence")[0])
+        print(f"verified {n_entries} entries: every row agrees with its evidence ({len(stale)} stale)")
+        return 0
     else:
-        _write_readme(board, _read_rows(board / "results.csv"))
-    print(f"updated {board / 'README.md'}")
+        render_outputs(board)
+    print(f"updated {board / 'results.csv'}, {board / 'README.md'} and {board / 'figures'}")
     return 0
 
 
@@ -323,11 +724,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument("--runs-root", default="runs/leaderboard", help="where run directories go")
     rep.add_argument("--jobs", type=positive_int, default=1, help="trainings run at the same time (default 1)")
     rep.add_argument("--device", default="auto", help="torch device for training (default auto)")
-    add = commands.add_parser("add", help="add the entry of finished runs (one config, several seeds)")
+    rep.add_argument("--allow-dirty", action="store_true", help="accept runs from a dirty or unknown commit")
+    add = commands.add_parser("add", help="add finished runs (one configuration, one or more seeds)")
     add.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
-    add.add_argument("--level", type=float, default=DEFAULT_LEVEL, help="success level for sample efficiency")
-    add.add_argument("--spec", default="", help="name of the spec the runs follow, if any")
-    commands.add_parser("render", help="regenerate README.md from results.csv")
+    add.add_argument("--spec", default="", help="name of the spec the runs follow, checked field by field")
+    add.add_argument(
+        "--level",
+        type=float,
+        help=f"success level for sample efficiency (default: the spec's, or {DEFAULT_LEVEL})",
+    )
+    add.add_argument(
+        "--allow-dirty", action="store_true", help="accept runs from a dirty or unknown commit (marked as such)"
+    )
+    commands.add_parser("verify", help="recompute every row from the evidence; exit 0 only if all agree")
+    commands.add_parser("render", help="regenerate results.csv, README.md and figures/ from the evidence")
     return run_command(_command, parser.parse_args(argv))
 
 

@@ -13,10 +13,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from baselines.evaluation import EvalResult  # noqa: E402
-from baselines.metrics import mean_std_curve  # noqa: E402
+from baselines.metrics import LearningCurve, mean_std_curve  # noqa: E402
 from baselines.rundir import RunDir  # noqa: E402
 
-__all__ = ["plot_learning_curves", "plot_precision_curve"]
+__all__ = ["plot_curve_panel", "plot_learning_curves", "plot_precision_curve"]
 
 
 def _thresholds(distance: float, rotation: float | None) -> str:
@@ -48,6 +48,28 @@ def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "succe
         axis.set_ylim(-0.02, 1.02)
         axis.grid(alpha=0.3)
         axis.legend(loc="lower right", fontsize="small")
+    figure.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=120)
+    plt.close(figure)
+
+
+def plot_curve_panel(lines: dict[str, Sequence[LearningCurve]], title: str, out: Path) -> None:
+    """One panel: per label, the seed mean of its learning curves with a band of one (population) standard
+    deviation."""
+    figure, axis = plt.subplots(figsize=(6, 4.2))
+    for label, curves in lines.items():
+        mean, std = mean_std_curve(list(curves))
+        line = axis.plot(mean.timesteps, mean.success, label=label)[0]
+        axis.fill_between(
+            mean.timesteps, mean.success - std, mean.success + std, color=line.get_color(), alpha=0.2
+        )
+    axis.set_title(title, fontsize="medium")
+    axis.set_xlabel("env steps")
+    axis.set_ylabel("success rate (mean ± 1 std over seeds)")
+    axis.set_ylim(-0.02, 1.02)
+    axis.grid(alpha=0.3)
+    axis.legend(loc="lower right", fontsize="small")
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120)

@@ -8,7 +8,7 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["git_commit", "package_versions", "utc_now"]
+__all__ = ["dynamics", "git_commit", "hardware", "package_versions", "utc_now"]
 
 _PACKAGES = (
     "panda-precision-bench",
@@ -19,6 +19,46 @@ _PACKAGES = (
     "mujoco",
     "numpy",
 )
+
+
+def dynamics(env_id: str) -> dict[str, object]:
+    """The dynamics a run of ``env_id`` trains on: the env's fingerprint (see
+    :mod:`panda_precision_bench.fingerprint`) and its episode length, which lives outside the env."""
+    import gymnasium as gym
+
+    import panda_precision_bench  # noqa: F401  (registers the environments)
+
+    env = gym.make(env_id)
+    try:
+        return {
+            "dynamics_fingerprint": env.unwrapped.dynamics_fingerprint,
+            "max_episode_steps": env.spec.max_episode_steps,
+        }
+    finally:
+        env.close()
+
+
+def hardware() -> dict[str, object]:
+    """The machine a run trains on: CPU model, core count, torch's thread count and the platform."""
+    import os
+
+    import torch
+
+    cpu = platform.processor() or "unknown"
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text(errors="replace").splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+        "gpu": gpu,
+        "platform": platform.platform(),
+    }
 
 
 def package_versions() -> dict[str, str]:

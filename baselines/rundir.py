@@ -36,7 +36,15 @@ from baselines.metrics import LearningCurve
 __all__ = ["RunConfig", "RunDir", "atomic_write_text"]
 
 #: Columns of a metrics row, in CSV order after the identifying columns.
-METRIC_COLUMNS = ("timesteps", "success_rate", "final_success_rate", "mean_return", "episodes", "wall_time_s")
+METRIC_COLUMNS = (
+    "timesteps",
+    "success_rate",
+    "final_success_rate",
+    "mean_return",
+    "episodes",
+    "eval_seed",
+    "wall_time_s",
+)
 
 
 def _umask() -> int:
@@ -134,7 +142,10 @@ class RunDir:
             self.metrics_json, {"config": config.to_json(), "complete": complete, "evaluations": rows}
         )
         text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=[*config.identity(), *METRIC_COLUMNS], lineterminator="\n")
+        # The CSV has the summary columns; per-episode outcomes stay in metrics.json.
+        writer = csv.DictWriter(
+            text, fieldnames=[*config.identity(), *METRIC_COLUMNS], lineterminator="\n", extrasaction="ignore"
+        )
         writer.writeheader()
         for row in rows:
             writer.writerow({**config.identity(), **row})

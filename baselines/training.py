@@ -32,11 +32,13 @@ from baselines.envs import make_goal_vec_env
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, evaluate, make_eval_env
 from baselines.presets import get_preset
-from baselines.provenance import git_commit, package_versions, utc_now
+from baselines.provenance import dynamics, git_commit, hardware, package_versions, utc_now
 from baselines.rundir import RunConfig, RunDir
 from baselines.strategies import get_strategy, load_plugins
 
 __all__ = [
+    "BACKEND",
+    "BACKENDS",
     "CORRUPT_FILE_ERRORS",
     "TB_LOG_NAME",
     "build_model",
@@ -47,6 +49,9 @@ __all__ = [
 ]
 
 TB_LOG_NAME = "TQC"
+#: The training backend of this module, recorded in every run, and every backend a run may name.
+BACKEND = "sb3"
+BACKENDS = ("sb3",)
 Loaded = TypeVar("Loaded")
 #: Exceptions with which SB3 / pickle / zipfile report an unreadable model or replay-buffer file.
 CORRUPT_FILE_ERRORS = (
@@ -190,18 +195,22 @@ def start(config: RunConfig, run: RunDir, device: str, progress: bool) -> None:
     preset = get_preset(config.preset)
     run.path.mkdir(parents=True, exist_ok=True)
     strategy = get_strategy(config.strategy)
+    model = build_model(config, _train_env(config), device, str(run.tensorboard))
     run.write_config(
         config,
         {
             "preset_values": preset.as_dict(),
             "strategy_class": strategy.class_path,
             "strategy_kwargs": dict(strategy.buffer_kwargs),
+            **dynamics(config.env_id),
+            "backend": BACKEND,
+            "device": str(model.device),
+            "hardware": hardware(),
             "versions": package_versions(),
             "commit": git_commit(),
             "created": utc_now(),
         },
     )
-    model = build_model(config, _train_env(config), device, str(run.tensorboard))
     _learn(model, run, config, rows=[], wall_time_s=0.0, progress=progress)
 
 
@@ -260,6 +269,13 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         shutil.rmtree(run.path)
         start(config, run, device, progress)
         return config
+    recorded = run.read_config_json().get("dynamics_fingerprint")
+    today = dynamics(config.env_id)["dynamics_fingerprint"]
+    if recorded != today:
+        raise UserError(
+            f"{run.path} was trained on {config.env_id} dynamics {recorded}, today's env has {today}: "
+            "resuming would mix two dynamics in one run; start a new run"
+        )
     env = _train_env(config)
     model, state = load_checkpoint(run, env, device)
     if model.num_timesteps > config.timesteps:

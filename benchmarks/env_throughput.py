@@ -42,9 +42,10 @@ PANDA_GYM_IDS = {
 
 @dataclass
 class Recording:
-    """What the physics replay needs from an env run: controls per step and the state at each reset."""
+    """What the physics replay needs from an env run: controls and actuator states (the arm servos' setpoints)
+    as each step set them, and the state at each reset."""
 
-    controls: list[np.ndarray] = field(default_factory=list)
+    controls: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     starts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
 
 
@@ -58,14 +59,22 @@ def time_env(env_id: str, steps: int, seed: int, record: Recording | None = None
     def snapshot(index: int) -> None:
         record.starts[index] = (data.qpos.copy(), data.qvel.copy(), data.mocap_pos.copy())
 
+    if record is not None:
+        robot = env.unwrapped.robot
+        track = robot.track
+
+        def recorded_track(*args) -> None:
+            track(*args)
+            record.controls.append((data.ctrl.copy(), data.act.copy()))
+
+        robot.track = recorded_track
+
     env.reset(seed=seed)
     if record is not None:
         snapshot(0)
     start = time.perf_counter()
     for index, action in enumerate(actions):
         _, _, terminated, truncated, _ = env.step(action)
-        if record is not None:
-            record.controls.append(data.ctrl.copy())
         if terminated or truncated:
             env.reset()
             if record is not None:
@@ -87,11 +96,11 @@ def time_physics(env_id: str, recording: Recording) -> float:
     base = gym.make(env_id).unwrapped
     model, data, substeps = base.model, base.data, base.n_substeps
     start = time.perf_counter()
-    for index, control in enumerate(recording.controls):
+    for index, (control, act) in enumerate(recording.controls):
         if index in recording.starts:
             qpos, qvel, mocap = recording.starts[index]
             data.qpos[:], data.qvel[:], data.mocap_pos[:] = qpos, qvel, mocap
-        data.ctrl[:] = control
+        data.ctrl[:], data.act[:] = control, act
         mujoco.mj_step(model, data, nstep=substeps)
     return len(recording.controls) / (time.perf_counter() - start)
 

@@ -138,6 +138,10 @@ class PandaGoalEnv(GoalEnv):
         n_action = action_size(self.block_gripper, self.ee_yaw_control)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
         self._observation: dict[str, np.ndarray] | None = None
+        self._fingerprint: str | None = None
+        self._observation_size = robot_observation_size(self.block_gripper, self.ee_yaw_control) + len(
+            self.task.observation()
+        )
         self._reset_physics(np.random.default_rng(0))
         sample = self._get_obs()
         goal_space = gym.spaces.Box(-OBSERVATION_BOUND, OBSERVATION_BOUND, (self.goal_layout.size,), np.float32)
@@ -178,6 +182,17 @@ class PandaGoalEnv(GoalEnv):
             raise ValueError(
                 f"{type(self.task).__name__} has no orientation goal: rotation_threshold does not apply"
             )
+
+    @property
+    def dynamics_fingerprint(self) -> str:
+        """A hash (16 hex digits) of everything that shapes this env's trajectories: the compiled model, the
+        controller, the env's settings and the task's start and goal sampling, not the thresholds
+        (:mod:`panda_precision_bench.fingerprint`). Computed once, on a copy."""
+        if self._fingerprint is None:
+            from panda_precision_bench.fingerprint import dynamics_fingerprint
+
+            self._fingerprint = dynamics_fingerprint(self)
+        return self._fingerprint
 
     @property
     def precision(self) -> Precision:
@@ -250,18 +265,17 @@ class PandaGoalEnv(GoalEnv):
         action = self._check_action(action)
         robot = self.robot
         target_position = robot.tcp_position + action[:3] * self.max_step_size
+        # Scalars are clipped with min/max: np.clip's dispatch costs 3 us, a percent of a step.
         target_yaw = 0.0
         if self._yaw_index is not None:
-            target_yaw = np.clip(
-                robot.tcp_yaw + action[self._yaw_index] * self.max_yaw_step, -MAX_HAND_YAW, MAX_HAND_YAW
-            )
+            yaw = robot.tcp_yaw + float(action[self._yaw_index]) * self.max_yaw_step
+            target_yaw = min(max(yaw, -MAX_HAND_YAW), MAX_HAND_YAW)
         opening = 0.0
         if self._finger_index is not None:
-            opening = np.clip(
-                robot.finger_opening + action[self._finger_index] * MAX_FINGER_OPENING, 0.0, MAX_FINGER_OPENING
-            )
-        arm_targets = self.controller.compute(target_position, target_yaw, robot.arm_qpos)
-        robot.command(arm_targets, opening)
+            opening = robot.finger_opening + float(action[self._finger_index]) * MAX_FINGER_OPENING
+            opening = min(max(opening, 0.0), MAX_FINGER_OPENING)
+        arm_velocity = self.controller.compute(target_position, target_yaw, robot.arm_qpos)
+        robot.track(robot.arm_qpos, arm_velocity, opening)
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
 
         if self._physics_failed():
@@ -291,14 +305,21 @@ class PandaGoalEnv(GoalEnv):
 
     def _get_obs(self) -> dict[str, np.ndarray]:
         robot = self.robot
-        parts = [robot.tcp_position, robot.tcp_linear_velocity]
+        observation = np.empty(self._observation_size, dtype=np.float32)
+        observation[0:3] = robot.tcp_position
+        observation[3:6] = robot.tcp_linear_velocity
+        index = 6
         if not self.block_gripper:
-            parts.append([robot.finger_opening])
+            observation[index] = robot.finger_opening
+            index += 1
         if self.ee_yaw_control:
-            parts.append([robot.tcp_yaw])
-        parts.append(self.task.observation())
+            observation[index] = robot.tcp_yaw
+            index += 1
+        observation[index:] = self.task.observation()
+        np.minimum(observation, OBSERVATION_BOUND, out=observation)
+        np.maximum(observation, -OBSERVATION_BOUND, out=observation)
         self._observation = {
-            "observation": np.clip(np.concatenate(parts, dtype=np.float32), -OBSERVATION_BOUND, OBSERVATION_BOUND),
+            "observation": observation,
             "achieved_goal": np.asarray(self.task.achieved_goal(), dtype=np.float32),
             "desired_goal": np.asarray(self.task.goal, dtype=np.float32),
         }

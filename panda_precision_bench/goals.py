@@ -14,12 +14,22 @@ import numpy as np
 
 
 def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Geodesic angle (radians, in [0, pi]) between the rotations of unit quaternions, over the last axis.
+    """Geodesic angle (radians, float64, in [0, pi]) between the rotations of quaternions ``(w, x, y, z)``,
+    over the last axis.
 
-    Sign-safe: ``q`` and ``-q`` are the same rotation and give angle 0.
+    Computed in float64 from the relative rotation ``r = conj(q1) q2`` as ``2 atan2(|r_xyz|, |r_w|)``:
+    sign-safe (``q`` and ``-q`` give 0), independent of the quaternions' norms (float32 observations are
+    unit only to about 1e-7, which ``2 acos(|<q1, q2>|)`` turns into angles up to 7e-4 rad), and exactly 0 for
+    a quaternion against itself, since every term of ``r_xyz`` then cancels exactly. So an achieved goal
+    compared with itself succeeds at any rotation threshold.
     """
-    dot = np.abs(np.sum(q1 * q2, axis=-1))
-    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    q1 = np.asarray(q1, dtype=np.float64)
+    q2 = np.asarray(q2, dtype=np.float64)
+    w1, v1 = q1[..., :1], q1[..., 1:]
+    w2, v2 = q2[..., :1], q2[..., 1:]
+    relative_w = np.abs(np.sum(q1 * q2, axis=-1))
+    relative_xyz = w1 * v2 - w2 * v1 - np.cross(v1, v2)
+    return 2.0 * np.arctan2(np.sqrt(np.square(relative_xyz).sum(axis=-1)), relative_w)
 
 
 def canonical_quaternion(quaternion: np.ndarray) -> np.ndarray:

@@ -3,9 +3,11 @@
 The URDF gives kinematics, inertias, joint ranges and effort/velocity limits. Everything MuJoCo needs beyond
 that is added here, in one place, with the reason for each value:
 
-* position actuators on the seven arm joints, with stiffness close to Franka's joint impedance controller
-  (damping chosen for 25 Hz setpoint tracking) and force limits equal to the URDF efforts (87 N m for
-  joints 1-4, 12 N m for joints 5-7);
+* servos on the seven arm joints that track a joint trajectory within each control period: the setpoint
+  ramps at the commanded joint velocity (MuJoCo integrator dynamics, ``ctrl`` = velocity, ``act`` =
+  setpoint) and the damping acts on the velocity error, not the velocity, so that a moving arm does not lag
+  its setpoint; stiffness close to Franka's joint impedance controller and force limits equal to the URDF
+  efforts (87 N m for joints 1-4, 12 N m for joints 5-7);
 * gravity compensation on every robot body (``gravcomp=1``), so that a still arm holds its pose to well
   under a millimetre instead of sagging under the position servo;
 * joint armature and damping, which keep the 2 ms explicit-contact simulation stable;
@@ -43,9 +45,9 @@ HOME_ARM_QPOS = np.array([0.0, 0.25, 0.0, -2.2, 0.0, 2.45, np.pi / 4])
 #: Largest distance between the fingertips (each finger travels 4 cm).
 MAX_FINGER_OPENING = 0.08
 
-# Position-servo stiffness (N m / rad) and damping (N m s / rad) of the arm actuators. kv = kp / 20 tracks
-# a 25 Hz setpoint about twice as fast as kp / 10 (the TCP covers 5 cm steps in one control period
-# instead of two) while keeping the arm stable; less damping lets pushes kick objects away.
+# Servo stiffness (N m / rad) and damping (N m s / rad) of the arm actuators. The damping acts on the error
+# between the commanded and the measured joint velocity (velocity feed-forward), so it costs no tracking lag;
+# kv = kp / 20 settles a stop without ringing, and less damping lets pushes kick objects away.
 ARM_KP = np.array([4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0])
 ARM_KV = ARM_KP / 20.0
 ARM_ARMATURE = 0.1
@@ -140,17 +142,28 @@ def build_panda_spec() -> mujoco.MjSpec:
             geom.friction = FINGER_PAD_FRICTION
             geom.condim = 4
             geom.priority = 1  # the pad's friction wins over the object's
+    velocity_limits = _urdf_cached()[1].velocity
     for index, name in enumerate(ARM_JOINTS):
         joint = spec.joint(name)
         joint.armature = ARM_ARMATURE
         joint.damping = [ARM_DAMPING, 0.0, 0.0]
+        # force = kp (act - q) - kv qdot with act' = ctrl: the setpoint act ramps at the commanded velocity
+        # ctrl; PandaRobot.track offsets it by kv / kp * ctrl, which turns -kv qdot into kv (ctrl - qdot).
         actuator = spec.add_actuator(name=f"actuator{index + 1}", target=name)
         actuator.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        actuator.set_to_position(kp=ARM_KP[index], kv=ARM_KV[index])
-        actuator.ctrlrange = joint.range
+        actuator.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+        actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        actuator.gainprm = [ARM_KP[index]] + [0.0] * 9
+        actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        actuator.biasprm = [0.0, -ARM_KP[index], -ARM_KV[index]] + [0.0] * 7
+        actuator.actearly = True  # the force of a substep uses the setpoint at its end
+        actuator.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.actrange = joint.range
+        limit = velocity_limits[name]
+        actuator.ctrlrange = [-limit, limit]
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         actuator.forcerange = joint.actfrcrange
         actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     for name in FINGER_JOINTS:
         spec.joint(name).armature = 0.01
     for equality in spec.equalities:  # the finger mimic is the URDF's only equality
@@ -196,6 +209,8 @@ class PandaRobot:
         self.finger_qpos_adr = model.jnt_qposadr[finger_ids].copy()
         self.finger_dof_adr = model.jnt_dofadr[finger_ids].copy()
         self.arm_actuators = np.array([model.actuator(f"{prefix}actuator{i + 1}").id for i in range(7)])
+        self.arm_setpoint_adr = model.actuator_actadr[self.arm_actuators].copy()
+        self._feed_forward = ARM_KV / ARM_KP
         self.finger_actuator = model.actuator(prefix + FINGER_ACTUATOR).id
         self.tcp_site = model.site(prefix + TCP_SITE).id
         self._velocity_buffer = np.zeros(6)
@@ -209,9 +224,24 @@ class PandaRobot:
         self.command(arm_qpos, finger_opening)
 
     def command(self, arm_qpos: np.ndarray, finger_opening: float) -> None:
-        """Set the joint position targets of the arm servos and the finger opening target (metres)."""
-        self.data.ctrl[self.arm_actuators] = arm_qpos
+        """Hold the arm at ``arm_qpos`` (radians) and drive the fingers ``finger_opening`` (metres) apart."""
+        self.track(arm_qpos, np.zeros(7), finger_opening)
+
+    def track(self, arm_qpos: np.ndarray, arm_velocity: np.ndarray, finger_opening: float) -> None:
+        """Move the arm servo setpoints from ``arm_qpos`` at ``arm_velocity`` (rad/s, held until the next
+        call) and drive the fingers ``finger_opening`` (metres) apart.
+
+        The stored setpoint leads by ``kv / kp * arm_velocity``: with it the servo's damping acts on the
+        velocity error, so a joint moving at the commanded velocity feels no drag and follows the ramp.
+        """
+        self.data.act[self.arm_setpoint_adr] = arm_qpos + self._feed_forward * arm_velocity
+        self.data.ctrl[self.arm_actuators] = arm_velocity
         self.data.ctrl[self.finger_actuator] = finger_opening / 2
+
+    @property
+    def arm_setpoint(self) -> np.ndarray:
+        """Current position setpoints of the arm servos (radians), feed-forward lead included."""
+        return self.data.act[self.arm_setpoint_adr]
 
     @property
     def arm_qpos(self) -> np.ndarray:

@@ -8,6 +8,12 @@ from panda_precision_bench.assets import SCENE_XML
 from panda_precision_bench.robot import ROBOT_BASE_POSITION, ROBOT_PREFIX, build_panda_spec
 from panda_precision_bench.tasks.base import Task
 
+#: Robot bodies that never reach the table top with the TCP inside the controller's workspace (the shoulder
+#: and upper arm stay above z = 0.1 m: ``tests/test_controller.py`` measures it). Their contacts with the
+#: table, and every robot contact with the floor under the table, are excluded: MuJoCo would otherwise test
+#: those mesh pairs at every substep, about 40 us of the 290 us an env step of physics takes.
+ROBOT_BODIES_ABOVE_THE_TABLE = ("panda_link1", "panda_link2", "panda_link3")
+
 
 def build_scene_spec(task: Task, physics_timestep: float) -> mujoco.MjSpec:
     """The scene spec with the Panda attached at :data:`ROBOT_BASE_POSITION` and the task's bodies added."""
@@ -16,6 +22,11 @@ def build_scene_spec(task: Task, physics_timestep: float) -> mujoco.MjSpec:
     frame = spec.worldbody.add_frame(pos=list(ROBOT_BASE_POSITION))
     robot = build_panda_spec()
     frame.attach_body(robot.body("panda_link0"), ROBOT_PREFIX, "")
+    for body in spec.bodies:
+        if body.name.startswith(ROBOT_PREFIX):
+            spec.add_exclude(bodyname1="world", bodyname2=body.name)  # the floor
+    for name in ROBOT_BODIES_ABOVE_THE_TABLE:
+        spec.add_exclude(bodyname1="table", bodyname2=ROBOT_PREFIX + name)
     task.build_scene(spec)
     return spec
 

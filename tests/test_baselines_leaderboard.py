@@ -1,89 +1,233 @@
-"""The leaderboard: entries from finished runs, README rendering, and reproducing a spec with a user strategy."""
+"""The leaderboard: evidence-backed entries, the checks that reject faked or mixed runs, verify, the
+statistics, and reproducing a spec with a user strategy."""
 
 from __future__ import annotations
 
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import pytest
 
-from baselines import evaluate, leaderboard
-from baselines.rundir import RunConfig, RunDir
+from baselines import evaluate, leaderboard, train
+from baselines.evidence import check_evidence, evidence_from_run
+from baselines.rundir import RunDir
+
+#: A tiny protocol: 400 steps (before learning starts, so each run takes seconds), 3 episodes every 200.
+FLAGS = ["--env", "PandaReach-v0", "--strategy", "future", "--preset", "small", "--timesteps", "400",
+         "--eval-freq", "200", "--eval-episodes", "3", "--no-progress", "--device", "cpu"]  # fmt: skip
 
 
-def fake_run(path: Path, seed: int, success: list[float], complete: bool = True, **changes) -> RunDir:
-    """A run directory with hand-made evaluations every 1000 steps."""
-    config = RunConfig(
-        **{
-            "env_id": "PandaPush-v0",
-            "strategy": "next_future",
-            "preset": "small",
-            "distance_threshold": 0.02,
-            "rotation_threshold": None,
-            "seed": seed,
-            "timesteps": 1000 * (len(success) - 1),
-            "eval_freq": 1000,
-            "eval_episodes": 10,
-            "n_envs": 1,
-            **changes,
-        }
-    )
-    run = RunDir(path)
-    run.write_config(config, {"commit": "abc123"})
-    rows = [
-        {"timesteps": 1000 * i, "success_rate": s, "final_success_rate": s, "mean_return": -1.0, "episodes": 10,
-         "wall_time_s": 1.0}
-        for i, s in enumerate(success)
-    ]  # fmt: skip
-    run.write_metrics(config, rows, complete=complete)
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Three finished runs (seeds 0-2), and one of seed 3 with another evaluation protocol."""
+    root = tmp_path_factory.mktemp("trained")
+    for seed in range(3):
+        assert train.main([*FLAGS, "--seed", str(seed), "--out", str(root / f"seed{seed}")]) == 0
+    protocol = [*FLAGS, "--seed", "3", "--out", str(root / "other_protocol")]
+    protocol[protocol.index("--eval-episodes") + 1] = "2"
+    assert train.main(protocol) == 0
+    return root
+
+
+def _copy(trained: Path, name: str, into: Path, commit: str = "0123456789ab") -> RunDir:
+    """A copy of a trained run, its commit set to ``commit`` (the suite may run in a dirty checkout)."""
+    run = RunDir(shutil.copytree(trained / name, into / name))
+    _edit_config(run, commit=commit)
     return run
 
 
-def read_results(board: Path) -> list[dict[str, str]]:
+def _edit_config(run: RunDir, **changes) -> None:
+    config = json.loads(run.config_file.read_text())
+    run.config_file.write_text(json.dumps({**config, **changes}))
+
+
+def _edit_metrics(run: RunDir, edit) -> None:
+    metrics = json.loads(run.metrics_json.read_text())
+    edit(metrics)
+    run.metrics_json.write_text(json.dumps(metrics))
+
+
+def _rows(board: Path) -> list[dict[str, str]]:
     with open(board / "results.csv", newline="") as file:
         return list(csv.DictReader(file))
 
 
-def test_add_computes_the_entry_and_renders_the_readme(tmp_path: Path) -> None:
-    a = fake_run(tmp_path / "a", 0, [0.0, 0.4, 1.0, 0.8])
-    b = fake_run(tmp_path / "b", 1, [0.0, 0.2, 0.6, 0.6])
+def _add(board: Path, *args: str) -> int:
+    return leaderboard.main(["--dir", str(board), "add", *args])
+
+
+def test_add_writes_evidence_and_every_number_comes_from_it(trained: Path, tmp_path: Path) -> None:
+    runs = [_copy(trained, f"seed{seed}", tmp_path) for seed in range(2)]
     board = tmp_path / "board"
-    (board / "figures").mkdir(parents=True)
-    (board / "figures" / "push_2cm.png").write_bytes(b"")
-    assert leaderboard.main(["--dir", str(board), "add", str(a.path), str(b.path), "--level", "0.5"]) == 0
-    (row,) = read_results(board)
-    assert (row["env_id"], row["strategy"], row["preset"], row["distance_threshold"]) == (
-        "PandaPush-v0", "next_future", "small", "0.02"
+    assert _add(board, *(str(run.path) for run in runs)) == 0
+    (row,) = _rows(board)
+    assert (row["env_id"], row["strategy"], row["preset"], row["seeds"], row["eval_episodes"]) == (
+        "PandaReach-v0", "future", "small", "0 1", "3"
     )  # fmt: skip
-    assert row["seeds"] == "0 1" and row["timesteps"] == "3000" and row["commit"] == "abc123"
-    assert float(row["max_success_mean"]) == pytest.approx(0.8)
-    assert float(row["max_success_std"]) == pytest.approx(0.2)
-    assert float(row["last_success_mean"]) == pytest.approx(0.7)
-    assert row["steps_to_level_mean_curve"] == "2000"  # mean curve 0, 0.3, 0.8, 0.7
-    assert row["steps_to_level_per_seed"] == "2000 2000"
-    readme = (board / "README.md").read_text()
-    assert "| PandaPush-v0 | 0.02 | - | next_future | small | 3000 | 0 1 | 0.80 ± 0.20 |" in readme
-    assert "![push_2cm](figures/push_2cm.png)" in readme
+    assert row["backend"] == "sb3" and len(row["dynamics_fingerprint"]) == 16 and row["dirty"] == "no"
+    maxima = [max(e["success_rate"] for e in run.read_metrics()["evaluations"]) for run in runs]
+    assert float(row["max_success_mean"]) == pytest.approx(sum(maxima) / 2, abs=1e-4)
+    (entry_dir,) = (board / "evidence").iterdir()
+    seed_file = json.loads((entry_dir / "seed1.json").read_text())
+    assert check_evidence(seed_file, "seed1") == []
+    assert len(seed_file["evaluations"][-1]["outcomes"]) == 3  # per-episode outcomes, not just rates
+    assert not list(entry_dir.glob("*.zip"))  # text only, never a model
+    assert "| PandaReach-v0 | 0.05 m | future | small | 400 | 200 x 3 | sb3 |" in (board / "README.md").read_text()
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
-    c = fake_run(tmp_path / "c", 2, [0.0, 0.1, 0.2, 0.3])
-    assert leaderboard.main(["--dir", str(board), "add", str(c.path), "--level", "0.5"]) == 0
-    (row,) = read_results(board)  # same configuration: the entry is replaced
-    assert row["seeds"] == "2" and row["steps_to_level_mean_curve"] == "never"
+    # A later seed completes the entry; another protocol is another row, never a replacement.
+    assert _add(board, str(_copy(trained, "seed2", tmp_path).path)) == 0
+    assert _add(board, str(_copy(trained, "other_protocol", tmp_path).path)) == 0
+    rows = _rows(board)
+    assert sorted((r["seeds"], r["eval_episodes"]) for r in rows) == [("0 1 2", "3"), ("3", "2")]
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
 
-def test_add_rejects_unfinished_or_mixed_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    done = fake_run(tmp_path / "done", 0, [0.0, 1.0])
-    board = ["--dir", str(tmp_path / "board"), "add"]
-    unfinished = fake_run(tmp_path / "unfinished", 1, [0.0, 1.0], complete=False)
-    other = fake_run(tmp_path / "other", 2, [0.0, 1.0], strategy="future")
-    same_seed = fake_run(tmp_path / "same_seed", 0, [0.0, 1.0])
-    for runs, message in (([unfinished], "is not finished"), ([done, other], "differs from"),
-                          ([done, same_seed], "repeat seeds")):  # fmt: skip
-        assert leaderboard.main([*board, *(str(run.path) for run in runs)]) == 2
+def test_add_rejects_faked_incomplete_and_out_of_range_runs(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = tmp_path / "board"
+    fake = _copy(trained, "seed0", tmp_path / "fake")  # config.json and metrics.json only
+    for path in fake.path.iterdir():
+        if path.name not in ("config.json", "metrics.json"):
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
+    unfinished = _copy(trained, "seed1", tmp_path / "unfinished")
+    _edit_metrics(unfinished, lambda m: m.update(complete=False))
+    cases = [(fake, "final_model.zip: missing"), (unfinished, "complete: false")]
+
+    rate = _copy(trained, "seed2", tmp_path / "rate")
+    _edit_metrics(rate, lambda m: m["evaluations"][-1].update(success_rate=7.5))
+    cases.append((rate, "evaluations[2].success_rate: 7.5 but its outcomes give 0"))
+    budget = _copy(trained, "seed0", tmp_path / "budget")
+    _edit_config(budget, timesteps=-1000)
+    cases.append((budget, "config.timesteps: must be positive"))
+    for field, value, message in (
+        ("env_id", "PandaJuggle-v0", "unknown environment 'PandaJuggle-v0'"),
+        ("strategy", "oracle", "unknown strategy 'oracle'"),
+        ("preset", "huge", "unknown preset 'huge'"),
+    ):
+        run = _copy(trained, "seed0", tmp_path / field)
+        _edit_config(run, **{field: value})
+        cases.append((run, f"config.{field}: {message}"))
+    backend = _copy(trained, "seed0", tmp_path / "backend")
+    _edit_config(backend, backend="magic")
+    cases.append((backend, "provenance.backend: unknown backend 'magic'"))
+    dirty = _copy(trained, "seed0", tmp_path / "dirty", commit="0123456789ab-dirty")
+    cases.append((dirty, "provenance.commit: 0123456789ab-dirty is dirty"))
+    for run, message in cases:
+        assert _add(board, str(run.path)) == 2, message
+        error = capsys.readouterr().err
+        assert f"{run.path}: " in error and message in error, error
+    assert not (board / "evidence").exists()  # nothing was written
+
+    assert _add(board, str(dirty.path), "--allow-dirty") == 0  # allowed, then marked
+    assert _rows(board)[0]["dirty"] == "yes" and "(dirty)" in (board / "README.md").read_text()
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
+
+
+def test_add_re_evaluates_the_final_model_and_rejects_claims_it_does_not_reproduce(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = _copy(trained, "seed0", tmp_path)
+
+    def claim_a_success(metrics: dict) -> None:  # consistent rates, but not what the policy does
+        last = metrics["evaluations"][-1]
+        last["outcomes"][0][2] = last["outcomes"][0][3] = True
+        last["success_rate"] = last["final_success_rate"] = 1 / 3
+
+    assert not run.read_metrics()["evaluations"][-1]["outcomes"][0][2]  # the untrained policy fails
+    _edit_metrics(run, claim_a_success)
+    assert _add(tmp_path / "board", str(run.path)) == 2
+    error = capsys.readouterr().err
+    assert f"{run.path}: evaluations[-1].outcomes: the final model gives" in error
+
+
+def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = tmp_path / "board"
+    (board / "specs").mkdir(parents=True)
+    first, second = _copy(trained, "seed0", tmp_path), _copy(trained, "other_protocol", tmp_path)
+    assert _add(board, str(first.path), str(second.path)) == 2
+    assert f"{second.path}: eval_episodes: differ from {first.path}" in capsys.readouterr().err
+    again = _copy(trained, "seed0", tmp_path / "again")
+    assert _add(board, str(first.path), str(again.path)) == 2
+    assert "config.seed: the runs repeat seeds [0, 0]" in capsys.readouterr().err
+
+    spec = {"env_id": "PandaReach-v0", "strategy": "future", "preset": "small", "distance_threshold": 0.05,
+            "seeds": [0, 1], "timesteps": 400, "eval_freq": 200, "eval_episodes": 5}  # fmt: skip
+    (board / "specs" / "reach.json").write_text(json.dumps(spec))
+    assert _add(board, str(first.path), "--spec", "reach") == 2
+    assert f"{first.path}: config.eval_episodes 3 (spec: 5)" in capsys.readouterr().err
+    (board / "specs" / "reach.json").write_text(json.dumps({**spec, "eval_episodes": 3}))
+    assert _add(board, str(first.path), "--spec", "reach") == 0
+    assert _add(board, str(first.path), "--spec", "reach") == 2  # already in the entry
+    assert "already has seeds [0]" in capsys.readouterr().err
+    for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
+                         ({"preset": "huge"}, "unknown preset")):  # fmt: skip
+        (board / "specs" / "bad.json").write_text(json.dumps({**spec, **bad}))
+        assert _add(board, str(first.path), "--spec", "bad") == 2
         assert message in capsys.readouterr().err
-    assert leaderboard.main(["--dir", str(tmp_path), "reproduce", "nope"]) == 2
-    assert "no spec 'nope'" in capsys.readouterr().err
+
+
+def test_verify_recomputes_every_row_and_marks_stale_dynamics(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = tmp_path / "board"
+    assert _add(board, str(_copy(trained, "seed0", tmp_path).path)) == 0
+    verify = ["--dir", str(board), "verify"]
+    assert leaderboard.main(verify) == 0
+    capsys.readouterr()
+
+    results = (board / "results.csv").read_text()
+    (board / "results.csv").write_text(results.replace(",0 1,", ",0 1 2,").replace("future", "next_future"))
+    assert leaderboard.main(verify) == 1
+    assert "results.csv: differs from what the evidence gives" in capsys.readouterr().err
+    (board / "results.csv").write_text(results)
+
+    (seed_file,) = (board / "evidence").glob("*/seed0.json")
+    doc = json.loads(seed_file.read_text())
+    doc["evaluations"][1]["success_rate"] = 1.0
+    seed_file.write_text(json.dumps(doc))
+    assert leaderboard.main(verify) == 1
+    assert f"{seed_file}: evaluations[1].success_rate: 1.0 but its outcomes give" in capsys.readouterr().err
+
+    doc["evaluations"][1]["success_rate"] = evidence_from_run(RunDir(trained / "seed0"))["evaluations"][1][
+        "success_rate"
+    ]
+    doc["provenance"]["dynamics_fingerprint"] = "0123456789abcdef"  # made on other dynamics
+    old_dir = seed_file.parent
+    new_dir = old_dir.with_name(old_dir.name.replace(old_dir.name.split("_")[-2], "0123456789abcdef"))
+    old_dir.rename(new_dir)
+    (new_dir / "seed0.json").write_text(json.dumps(doc))
+    assert leaderboard.main(["--dir", str(board), "render"]) == 0
+    assert leaderboard.main(verify) == 0  # stale is marked, not an error
+    assert "stale: PandaReach-v0_" in capsys.readouterr().out
+
+
+def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> None:
+    from baselines.statistics import iqm_interval, probability_of_improvement
+
+    assert iqm_interval([0.0, 0.5, 0.5, 1.0])[0] == pytest.approx(0.5)
+    point, low, high = probability_of_improvement([[1.0], [0.9], [1.0]], [[0.1], [0.2], [0.0]])
+    assert point == 1.0 and low == 1.0 and high == 1.0
+    point, low, high = probability_of_improvement([[0.5], [0.5]], [[0.5], [0.5]])
+    assert point == 0.5  # ties count half
+
+    board = tmp_path / "board"
+    future = _copy(trained, "seed0", tmp_path)
+    other = _copy(trained, "seed1", tmp_path)
+    _edit_config(other, strategy="next_future")
+    _edit_metrics(other, lambda m: m["config"].update(strategy="next_future"))
+    assert _add(board, str(future.path)) == 0
+    assert _add(board, str(other.path)) == 0
+    readme = (board / "README.md").read_text()
+    best = [max(e["success_rate"] for e in run.read_metrics()["evaluations"]) for run in (other, future)]
+    expected = 1.0 if best[0] > best[1] else 0.5 if best[0] == best[1] else 0.0  # one run each
+    assert f"| next_future | {expected:.2f} [{expected:.2f}, {expected:.2f}] |" in readme
+    assert "performance_profiles.png" in readme and (board / "figures" / "performance_profiles.png").exists()
 
 
 PLUGIN = '''
@@ -101,29 +245,33 @@ class FinalHerReplayBuffer(FutureHerReplayBuffer):
 '''
 
 
-def test_reproduce_trains_a_user_strategy_and_adds_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    pytest.importorskip("panda_precision_bench")
+def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     plugin = tmp_path / "final_plugin.py"
     plugin.write_text(PLUGIN)
     board = tmp_path / "board"
     (board / "specs").mkdir(parents=True)
-    spec = {
-        "env_id": "PandaReach-v0",
-        "strategy": "final_test",
-        "preset": "small",
-        "distance_threshold": 0.05,
-        "seeds": [0, 1],
-        "timesteps": 1100,
-        "eval_freq": 550,
-        "eval_episodes": 2,
-        "plugins": [str(plugin)],
-    }
-    (board / "specs" / "reach_final.json").write_text(json.dumps(spec))  # fmt: skip
-    argv = ["--dir", str(board), "reproduce", "reach_final", "--runs-root", str(tmp_path / "runs"), "--jobs", "2",
-            "--device", "cpu"]  # fmt: skip
+    spec = {"env_id": "PandaReach-v0", "strategy": "final_test", "preset": "small", "distance_threshold": 0.05,
+            "seeds": [0, 1], "timesteps": 1100, "eval_freq": 550, "eval_episodes": 2,
+            "plugins": [str(plugin)]}  # fmt: skip
+    (board / "specs" / "reach_final.json").write_text(json.dumps(spec))
+    argv = [
+        "--dir",
+        str(board),
+        "reproduce",
+        "reach_final",
+        "--runs-root",
+        str(tmp_path / "runs"),
+        "--jobs",
+        "2",
+        "--device",
+        "cpu",
+        "--allow-dirty",
+    ]  # fmt: skip  (the suite may run in a dirty checkout)
     assert leaderboard.main(argv) == 0
     assert "training" in capsys.readouterr().out
-    (row,) = read_results(board)
+    (row,) = _rows(board)
     assert (row["strategy"], row["seeds"], row["timesteps"], row["spec"]) == (
         "final_test",
         "0 1",
@@ -132,8 +280,12 @@ def test_reproduce_trains_a_user_strategy_and_adds_it(tmp_path: Path, capsys: py
     )
     run = RunDir(tmp_path / "runs" / "reach_final" / "seed1")
     assert run.read_config_json()["strategy_class"] == "final_plugin.FinalHerReplayBuffer"
-    assert "final_test" in (board / "README.md").read_text()
 
     assert leaderboard.main(argv) == 0  # finished runs are reused, not retrained
     assert "training" not in capsys.readouterr().out
     assert evaluate.main([str(run.path), "--thresholds", "0.05", "--episodes", "2"]) == 0  # loads the plugin
+    assert "held-out episodes (seed 2000001)" in capsys.readouterr().out
+
+    (board / "specs" / "reach_final.json").write_text(json.dumps({**spec, "eval_episodes": 3}))
+    assert leaderboard.main(argv) == 2  # a run of another protocol is never reused
+    assert "eval_episodes 2 (spec: 3)" in capsys.readouterr().err

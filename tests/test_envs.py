@@ -270,3 +270,31 @@ def test_rgb_array_rendering_shows_goal_marker():
     assert image.shape == (120, 160, 3) and image.dtype == np.uint8
     assert image.std() > 10  # a real picture, not a blank buffer
     env.close()
+
+
+def test_dynamics_fingerprint_tells_dynamics_apart_and_ignores_thresholds():
+    fingerprint = gym.make("PandaPush-v0").unwrapped.dynamics_fingerprint
+    assert len(fingerprint) == 16 and int(fingerprint, 16) >= 0
+    assert gym.make("PandaPush-v0").unwrapped.dynamics_fingerprint == fingerprint
+    assert gym.make("PandaPush-v0", distance_threshold=0.005).unwrapped.dynamics_fingerprint == fingerprint
+    changed = [
+        gym.make("PandaPush-v0", max_step_size=0.04),
+        gym.make("PandaPush-v0", n_substeps=10),
+        gym.make("PandaPush-v0", block_gripper=False),
+        gym.make("PandaPickAndPlace-v0"),
+    ]
+    assert len({env.unwrapped.dynamics_fingerprint for env in changed} | {fingerprint}) == len(changed) + 1
+    env = gym.make("PandaPush-v0").unwrapped
+    env.model.geom_friction[:, 0] *= 1.01  # a model change alone
+    assert env.dynamics_fingerprint != fingerprint
+
+
+def test_computing_the_fingerprint_leaves_the_env_as_it_was():
+    first, second = gym.make("PandaPush-v0"), gym.make("PandaPush-v0")
+    actions = _random_actions(first, 20)
+    first.reset(seed=3), second.reset(seed=3)
+    assert first.unwrapped.dynamics_fingerprint  # computed mid-episode on one env only
+    for action in actions:
+        a, b = first.step(action)[0], second.step(action)[0]
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])

@@ -11,13 +11,13 @@ import sys
 import time
 from pathlib import Path
 
+import gymnasium as gym
 import pytest
 
+import panda_precision_bench  # noqa: F401  (registers the environments)
 from baselines import train
 from baselines.rundir import RunDir
 from baselines.training import load_policy
-
-pytest.importorskip("panda_precision_bench")
 
 
 @pytest.mark.slow
@@ -83,3 +83,11 @@ def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -
 
     again = subprocess.run(_train_command(out, "--resume"), capture_output=True, text=True)
     assert again.returncode == 0 and run.read_metrics()["evaluations"] == rows  # a finished run stays as it is
+
+    # The run records the dynamics it trained on, and refuses to be extended on other dynamics.
+    config = run.read_config_json()
+    assert config["dynamics_fingerprint"] == gym.make("PandaReach-v0").unwrapped.dynamics_fingerprint
+    assert config["max_episode_steps"] == 50
+    run.config_file.write_text(json.dumps({**config, "dynamics_fingerprint": "0123456789abcdef"}))
+    other = subprocess.run(_train_command(out, "--resume", "--timesteps", "1800"), capture_output=True, text=True)
+    assert other.returncode != 0 and "dynamics 0123456789abcdef" in other.stderr

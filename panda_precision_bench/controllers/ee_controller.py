@@ -1,23 +1,36 @@
 """End-effector position/yaw control of the Panda through mink differential inverse kinematics.
 
-Each control step solves one quadratic program (:func:`mink.solve_ik`): a frame task pulls the TCP towards the
-target position with the gripper pointing down at the target yaw, a weak posture task keeps the elbow near the
-home configuration in the arm's null space, and the joint position and velocity limits of the URDF bound the
-step. The velocity is integrated over the control period into joint position targets for the arm's servos.
+Each control step solves one quadratic program, the one :func:`mink.solve_ik` builds: mink's frame task pulls
+the TCP towards the target position with the gripper pointing down at the target yaw, mink's posture task
+keeps the elbow near the home configuration in the arm's null space, and the joint position and velocity
+limits of the URDF (mink's ``ConfigurationLimit`` and ``VelocityLimit``) bound the step. Both limits are boxes
+on the joint displacement, so they are passed to daqp as one pair of bounds instead of 28 general inequality
+rows; that and calling daqp directly cut a control step from 98 to 40 us (warm caches) with the same solution
+(``tests/test_controller.py`` checks it against ``mink.solve_ik``). The solution is a joint velocity for the
+control period, which the arm servos follow as a ramp from the measured configuration
+(:meth:`panda_precision_bench.robot.PandaRobot.track`).
 
-The commanded configuration is kept between steps (so that the servo setpoint leads the arm crisply in free
-motion). When contact blocks the arm, command and measurement drift apart; the lead is clamped to
-``max_lead`` radians per joint so that the command never winds up and the pressing force stays bounded.
+Each step starts from the measured configuration and keeps no command of its own: when contact blocks the
+arm, the setpoint's lead over the arm is what one step asks for, never an accumulation over steps, so nothing
+winds up and the pressing force stays bounded.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import daqp
 import mink
 import numpy as np
 
 from panda_precision_bench.robot import TCP_SITE, build_ik_model, joint_velocity_limits
+
+# IK weights: the TCP pose dominates, the posture only settles the null space (elbow); Levenberg-Marquardt and
+# solver damping keep the step bounded near singularities.
+_POSITION_COST, _ORIENTATION_COST, _LM_DAMPING = 1.0, 0.5, 1e-3
+_POSTURE_COST = 1e-3
+_DAMPING = 1e-3
+_LIMIT_GAIN = 0.95  # mink.ConfigurationLimit's default
 
 # Gripper pointing down: TCP z axis along world -z, TCP x axis along world x at zero yaw.
 _DOWN = np.diag([1.0, -1.0, -1.0])
@@ -57,76 +70,83 @@ class Workspace:
         object.__setattr__(self, "_high", high)
 
     def clip(self, position: np.ndarray) -> np.ndarray:
-        return np.clip(position, self._low, self._high)
+        return np.minimum(np.maximum(position, self._low), self._high)  # np.clip's dispatch costs 3 us
 
 
 DEFAULT_WORKSPACE = Workspace()
 
 
 class EndEffectorController:
-    """Maps a TCP target (position, yaw) to arm joint position targets, one ``solve_ik`` per call.
+    """Maps a TCP target (position, yaw) to an arm joint velocity, one ``solve_ik`` per call.
 
     Args:
-        control_dt: control period in seconds; the IK velocity is integrated over it.
+        control_dt: control period in seconds; the IK velocity reaches the target over it.
         workspace: box the TCP target is clipped to.
-        max_lead: largest difference, per joint in radians, kept between the commanded and the measured arm
-            configuration before each IK step (after it, the command leads by at most one more step of
-            joint velocity). Free motion at full speed (5 cm per 40 ms step) lags by less than 0.07 rad,
-            so 0.2 rad never slows it, while a blocked arm's command cannot run away.
-        solver: QP solver name for qpsolvers; daqp is the fastest measured here.
     """
 
-    def __init__(
-        self,
-        control_dt: float,
-        workspace: Workspace = DEFAULT_WORKSPACE,
-        max_lead: float = 0.2,
-        solver: str = "daqp",
-    ) -> None:
+    def __init__(self, control_dt: float, workspace: Workspace = DEFAULT_WORKSPACE) -> None:
         if not control_dt > 0:
             raise ValueError(f"control_dt must be positive, got {control_dt}")
-        self.control_dt, self.workspace, self.max_lead, self.solver = control_dt, workspace, max_lead, solver
+        self.control_dt, self.workspace = control_dt, workspace
         model = build_ik_model()
         self.configuration = mink.Configuration(model)
         self._frame_task = mink.FrameTask(
-            TCP_SITE, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3
+            TCP_SITE,
+            "site",
+            position_cost=_POSITION_COST,
+            orientation_cost=_ORIENTATION_COST,
+            lm_damping=_LM_DAMPING,
         )
-        self._posture_task = mink.PostureTask(model, cost=1e-3)
-        self._tasks = [self._frame_task, self._posture_task]
-        self._limits = [
-            mink.ConfigurationLimit(model),
-            mink.VelocityLimit(model, joint_velocity_limits()),
-        ]
-        self._command = self.configuration.q.copy()
+        self._posture_task = mink.PostureTask(model, cost=_POSTURE_COST)
+        # The posture task's Hessian is constant (its Jacobian is the identity on hinge joints) and its gradient
+        # is that Hessian times its error: computing only the error saves 6 us a step.
+        self._posture_task.set_target(self.configuration.q)
+        self._posture_hessian = self._posture_task.compute_qp_objective(self.configuration).H.copy()
+        # mink.ConfigurationLimit's bounds (its default gain: approach a joint limit by at most 95% of the
+        # remaining range per step) and mink.VelocityLimit's, as boxes on the displacement over control_dt.
+        self._lower, self._upper = model.jnt_range[:, 0].copy(), model.jnt_range[:, 1].copy()
+        self._max_step = control_dt * np.array(
+            [joint_velocity_limits()[model.joint(j).name] for j in range(model.njnt)]
+        )
+        self._no_rows = np.zeros((0, model.nv))
+        self._sense = np.zeros(model.nv, dtype=np.intc)
+
+    def parameters(self) -> dict[str, object]:
+        """Everything besides the model and the workspace that shapes the controller's output, for the
+        dynamics fingerprint."""
+        return {
+            "position_cost": _POSITION_COST,
+            "orientation_cost": _ORIENTATION_COST,
+            "lm_damping": _LM_DAMPING,
+            "posture_cost": _POSTURE_COST,
+            "damping": _DAMPING,
+            "limit_gain": _LIMIT_GAIN,
+            "solver": "daqp",
+            "velocity_limits": joint_velocity_limits(),
+        }
 
     def reset(self, arm_qpos: np.ndarray) -> None:
-        """Start commanding from ``arm_qpos``, which also becomes the posture the null space is drawn to."""
-        self._command[:] = arm_qpos
-        self._posture_task.set_target(self._command)
-
-    @property
-    def commanded_arm_qpos(self) -> np.ndarray:
-        return self._command
+        """Make ``arm_qpos`` the posture the null space is drawn to."""
+        self._posture_task.set_target(arm_qpos)
 
     def compute(self, target_position: np.ndarray, target_yaw: float, measured_arm_qpos: np.ndarray) -> np.ndarray:
-        """Arm joint position targets that move the TCP towards ``target_position`` at ``target_yaw``.
+        """Arm joint velocity (rad/s, shape (7,)) that brings the TCP from ``measured_arm_qpos`` to
+        ``target_position`` at ``target_yaw`` in one control period, within the joint limits.
 
-        The target is clipped to the workspace first; the returned array is the controller's own (copy it to
-        keep it).
+        The target is clipped to the workspace first.
         """
-        lead = self._command - measured_arm_qpos
-        np.clip(lead, -self.max_lead, self.max_lead, out=lead)
-        self._command[:] = measured_arm_qpos + lead
-        self.configuration.update(self._command)
+        configuration = self.configuration
+        configuration.update(measured_arm_qpos)
         self._frame_task.set_target(downward_pose(self.workspace.clip(target_position), target_yaw))
-        velocity = mink.solve_ik(
-            self.configuration,
-            self._tasks,
-            self.control_dt,
-            self.solver,
-            damping=1e-3,
-            safety_break=False,
-            limits=self._limits,
-        )
-        self._command[:] = self.configuration.integrate(velocity, self.control_dt)
-        return self._command
+        hessian, gradient = self._frame_task.compute_qp_objective(configuration)
+        hessian = hessian + self._posture_hessian
+        hessian.flat[:: hessian.shape[0] + 1] += _DAMPING
+        gradient = gradient + self._posture_hessian @ self._posture_task.compute_error(configuration)
+        q = configuration.q
+        upper = np.minimum(self._max_step, _LIMIT_GAIN * (self._upper - q))
+        lower = np.maximum(-self._max_step, _LIMIT_GAIN * (self._lower - q))
+        np.maximum(upper, lower, out=upper)  # a joint already past its limit may stay there, not go further
+        step, _, exitflag, _ = daqp.solve(hessian, gradient, self._no_rows, upper, lower, self._sense)
+        if exitflag <= 0:
+            raise RuntimeError(f"the IK problem has no solution (daqp exit flag {exitflag})")
+        return step / self.control_dt

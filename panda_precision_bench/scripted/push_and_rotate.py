@@ -7,9 +7,8 @@ import math
 import numpy as np
 
 from panda_precision_bench.env import PandaGoalEnv
-from panda_precision_bench.goals import quaternion_yaw
-from panda_precision_bench.scripted.common import move_action, wrap_angle
-from panda_precision_bench.scripted.pushing import PAD_HALF_EXTENT, approach, with_hand
+from panda_precision_bench.scripted.common import move_action
+from panda_precision_bench.scripted.pushing import PAD_HALF_EXTENT, SETTLE_RADIUS, approach
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
 
 
@@ -33,7 +32,9 @@ def leading_span(normal: np.ndarray, tangent: np.ndarray) -> tuple[float, float,
 
 class PosePusher:
     """Pushes a cube resting on one face to a goal position and yaw, with the closed pads as pusher, in
-    straight strokes.
+    straight strokes. It keeps the current stroke (direction, TCP end point, steps left) and plan (stand point,
+    direction, length, and the cube pose it was made for, re-planned once the cube has moved), and the sign of
+    the last turn; nothing else.
 
     A stroke pushes one side face (the one facing away from the stroke's direction) along a fixed direction
     for a planned length, the pads touching the face at an offset ``e`` from its middle. The pads grip the
@@ -58,12 +59,27 @@ class PosePusher:
     #: wholly to one side of it.
     max_offset = 0.015
     flush_offset = 0.004
-    #: Stroke lengths (m), and the push per step (m).
+    #: Stroke lengths (m), and the push per step (m): with the faster hand, over 50 seeds at 5 cm and 150
+    #: steps, 8, 12, 18, 24 and 30 mm per step solved 76%, 64-74%, 74-84%, 74-80% and 80-82%; a longer
+    #: stroke (0.15) or offset (0.02) solved 80% and 71% over 100 seeds against 82%.
     max_stroke = 0.1
     min_stroke = 0.004
-    push_step = 0.012
+    push_step = 0.018
     #: Share of the env's distance and rotation thresholds within which the pusher stops.
     hold_fraction = 0.5
+    #: TCP travel (m) per step at a full action at low speed: a held action of 0.1 moved it 4.8 mm per
+    #: step, 0.24 moved it 11.3 mm, stopping within 0.3 mm.
+    hand_step = 0.048
+    #: A stroke ends once the TCP is this close (m) to its end, or after its planned steps and this many more
+    #: (a blocked hand does not go on pushing).
+    stroke_tolerance = 0.001
+    extra_stroke_steps = 3
+    #: Cube motion (m, and rad of face angle) since a stroke was planned after which it is planned again.
+    replan_motion = 0.003
+    #: Gap (m) between pads and cube that the hand opens, moving horizontally, before it travels elsewhere:
+    #: a fast lift swings the hand 8 mm sideways, so 6 mm let it hit and tip the cube; over 100 seeds 9, 12
+    #: and 15 mm solved 79%, 82% and 79% (30 seeds: 6 mm 60%, 20 mm 57%).
+    clear_gap = 0.012
 
     def __init__(self, env: PandaGoalEnv) -> None:
         self.env = env
@@ -71,8 +87,9 @@ class PosePusher:
 
     def reset(self) -> None:
         """Forget the current stroke (for a new episode)."""
-        self._stroke: tuple[np.ndarray, float] | None = None  # direction, length left
-        self._plan: tuple[np.ndarray, np.ndarray, float] | None = None  # stand, direction, length
+        self._stroke: tuple[np.ndarray, np.ndarray, int] | None = None  # direction, TCP end (x, y), steps left
+        # stand, direction, length, and the cube pose (x, y, face angle) it was planned for
+        self._plan: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
         self._done = False
         self._turn_sign: float | None = None
 
@@ -86,25 +103,61 @@ class PosePusher:
         self._done = distance < share * env.distance_threshold and abs(yaw_error) < share * env.rotation_threshold
         hand = env.robot.tcp_position
         if self._stroke is not None:
-            direction, left = self._stroke
+            direction, end, steps = self._stroke
             near = float(np.linalg.norm(hand[:2] - cube)) < CUBE_HALF_SIZE * math.sqrt(2) + 0.035
-            if left > 0 and near and not self._done:
-                step = min(self.push_step, left)
-                self._stroke = (direction, left - step)
-                return move_action(self.env, np.array([*(hand[:2] + step * direction), self.push_height]))
+            left = float((end - hand[:2]) @ direction)
+            if left > self.stroke_tolerance and steps > 0 and near and not self._done:
+                self._stroke = (direction, end, steps - 1)
+                return self._push(direction, min(self.push_step, left))
             self._stroke = self._plan = None
         if self._done:
             return self._retreat(cube)
-        if self._plan is None:
-            self._plan = self._plan_stroke(cube, face_angle, yaw_error, error, distance, hand[:2])
-        stand, direction, length = self._plan
+        pose = np.array([*cube, face_angle])
+        if self._plan is None or np.abs(pose - self._plan[3]).max() > self.replan_motion:
+            self._plan = (*self._plan_stroke(cube, face_angle, yaw_error, error, distance, hand[:2]), pose)
+        stand, direction, length, _ = self._plan
+        if hand[2] < self.push_height + 0.015 and float(np.linalg.norm(hand[:2] - stand)) > SETTLE_RADIUS:
+            clearance = self._clearance(cube, face_angle, hand[:2])
+            if clearance < self.clear_gap:
+                # Pads at the cube and low: back off horizontally before the approach lifts, or the grippy
+                # pads drag the face up and tip the cube.
+                away = hand[:2] - cube
+                target = hand[:2] + (self.clear_gap + 0.002 - clearance) * away / float(np.linalg.norm(away))
+                return move_action(self.env, np.array([*target, self.push_height]), 0.5)
         action = approach(
             self.env, stand, cube, CUBE_HALF_SIZE * math.sqrt(2) + 0.025, self.push_height, self.travel_height
         )
         if action is not None:
             return action
-        self._stroke, self._plan = (direction, length + self.standoff), None
+        steps = math.ceil((length + self.standoff) / self.push_step) + self.extra_stroke_steps
+        self._stroke, self._plan = (direction, hand[:2] + (length + self.standoff) * direction, steps), None
         return self.act(cube, face_angle, yaw_error, goal)
+
+    def _push(self, direction: np.ndarray, step: float) -> np.ndarray:
+        """One push step of ``step`` metres along ``direction`` at push height. The hand moves an action's
+        share of :attr:`hand_step` per step at low speed, so the stroke is asked for directly, not through
+        :func:`move_action`'s proportional approach."""
+        height = move_action(self.env, np.array([0.0, 0.0, self.push_height]))[2]
+        return np.array([*(step / self.hand_step * direction), height])
+
+    def _clearance(self, cube: np.ndarray, face_angle: float, hand: np.ndarray) -> float:
+        """Horizontal gap (m) between the closed pads around ``hand`` and the cube, by separating axes (exact
+        when a corner faces a side, less when two corners face each other)."""
+        corners = hand + _PAD_CORNERS
+        gap = -math.inf
+        for normal in (
+            _unit(face_angle),
+            _unit(face_angle + math.pi / 2),
+            np.array([1.0, 0.0]),
+            np.array([0.0, 1.0]),
+        ):
+            offsets = (corners - cube) @ normal
+            if normal[0] == 1.0 or normal[1] == 1.0:  # a pad axis: the cube's extent along it
+                cube_extent = CUBE_HALF_SIZE * (abs(math.cos(face_angle)) + abs(math.sin(face_angle)))
+            else:
+                cube_extent = CUBE_HALF_SIZE
+            gap = max(gap, float(offsets.min()) - cube_extent, -float(offsets.max()) - cube_extent)
+        return gap
 
     def _plan_stroke(
         self,
@@ -155,19 +208,15 @@ class PosePusher:
 
 
 class PushAndRotateOracle:
-    """:class:`PosePusher` on the cube's position and yaw."""
+    """:class:`PosePusher` on the cube's position and yaw, through the Flip oracle: a cube that a push or a
+    lift has knocked onto another face (half the failures over 30 seeds before) is tipped back up first."""
 
     def __init__(self, env: PandaGoalEnv) -> None:
+        from panda_precision_bench.scripted.flip import FlipOracle  # flip.py imports this module
+
         self.env = env
-        self.pusher = PosePusher(env)
-        self._episode_goal: np.ndarray | None = None
+        self._oracle = FlipOracle(env)
+        self.pusher = self._oracle.pusher
 
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        achieved = np.asarray(observation["achieved_goal"], dtype=float)
-        goal = np.asarray(observation["desired_goal"], dtype=float)
-        if self._episode_goal is None or not np.array_equal(goal, self._episode_goal):
-            self._episode_goal = goal
-            self.pusher.reset()
-        yaw = quaternion_yaw(achieved[3:])
-        yaw_error = wrap_angle(quaternion_yaw(goal[3:]) - yaw)
-        return with_hand(self.env, self.pusher.act(achieved[:2], yaw, yaw_error, goal[:2]))
+        return self._oracle(observation)

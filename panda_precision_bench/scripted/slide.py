@@ -125,7 +125,6 @@ class SlideOracle:
         puck's predicted point of rest."""
         env, twin = self.env, self._twin
         mujoco.mj_copyData(twin.data, twin.model, env.data)
-        twin.controller.commanded_arm_qpos[:] = env.controller.commanded_arm_qpos
         moves = [strength * direction] * self.shove_steps + [-0.5 * direction] * self.retreat_steps
         actions = []
         for move in moves:

@@ -114,7 +114,12 @@ class FreeBody:
 
     def state(self) -> np.ndarray:
         """Position, quaternion, world linear velocity and world angular velocity (13 values)."""
+        state = np.empty(OBJECT_STATE_SIZE)
+        state[:7] = self.data.qpos[self._qpos]
+        if state[3] < 0:  # canonical_quaternion's w >= 0, written in place (a step's hot path)
+            state[3:7] = -state[3:7]
         qvel = self.data.qvel[self._qvel]
-        rotation = self.data.xmat[self.body_id].reshape(3, 3)
+        state[7:10] = qvel[:3]
         # A free joint's angular velocity is expressed in the body frame; report it in the world frame.
-        return np.concatenate([self.position, self.quaternion, qvel[:3], rotation @ qvel[3:]])
+        state[10:] = self.data.xmat[self.body_id].reshape(3, 3) @ qvel[3:]
+        return state

@@ -1,0 +1,106 @@
+"""Statistics people trust, through rliable (Agarwal et al., 2021, "Deep RL at the edge of the statistical
+precipice"): interquartile means with stratified-bootstrap confidence intervals, the probability of
+improvement, and performance profiles.
+
+Scores are per-run numbers in [0, 1] (a run's max success, or its success at the last evaluation), arranged
+as rliable's ``(runs, tasks)`` matrices. Every interval is a 95% stratified-bootstrap interval over runs with
+:data:`BOOTSTRAP_REPS` resamples from a fixed seed, so the leaderboard's numbers are the same on every
+machine with the same packages (rliable draws from NumPy's global generator too, which is seeded here).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "BOOTSTRAP_REPS",
+    "aggregate_iqm",
+    "iqm_interval",
+    "plot_performance_profiles",
+    "probability_of_improvement",
+]
+
+#: Bootstrap resamples per interval: rliable's examples use 2000 for probabilities of improvement; with
+#: the 3-10 runs per task here, more resamples change the interval ends by less than 0.01.
+BOOTSTRAP_REPS = 2000
+_SEED = 0
+_CONFIDENCE = 0.95
+
+
+def _interval(scores: Mapping[str, object], function) -> tuple[dict[str, float], dict[str, tuple[float, float]]]:
+    from rliable import library
+
+    np.random.seed(_SEED)
+    with warnings.catch_warnings():  # arch warns that RandomState is deprecated; it is what rliable passes
+        warnings.simplefilter("ignore", FutureWarning)
+        points, intervals = library.get_interval_estimates(
+            dict(scores),
+            function,
+            reps=BOOTSTRAP_REPS,
+            confidence_interval_size=_CONFIDENCE,
+            random_state=np.random.RandomState(_SEED),
+        )
+    return (
+        {name: float(np.ravel(value)[0]) for name, value in points.items()},
+        {name: (float(value[0][0]), float(value[1][0])) for name, value in intervals.items()},
+    )
+
+
+def _iqm(scores: np.ndarray) -> np.ndarray:
+    from rliable import metrics
+
+    return np.array([metrics.aggregate_iqm(scores)])
+
+
+def iqm_interval(scores: np.ndarray) -> tuple[float, float, float]:
+    """Interquartile mean of the runs' ``scores`` (shape ``(runs,)``) and its 95% bootstrap interval."""
+    points, intervals = _interval({"runs": np.asarray(scores, dtype=float).reshape(-1, 1)}, _iqm)
+    return points["runs"], *intervals["runs"]
+
+
+def aggregate_iqm(scores: Mapping[str, np.ndarray]) -> dict[str, tuple[float, float, float]]:
+    """Per strategy, the IQM over all runs of all tasks of its ``(runs, tasks)`` score matrix, and its 95%
+    stratified-bootstrap interval (runs resampled within each task)."""
+    points, intervals = _interval(scores, _iqm)
+    return {name: (points[name], *intervals[name]) for name in scores}
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """P(X > Y): the probability that a run of X (``(runs, tasks)``) scores higher than a run of Y on a task
+    (ties count half), averaged over tasks, with its 95% stratified-bootstrap interval."""
+    from rliable import metrics
+
+    def function(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.array([metrics.probability_of_improvement(a, b)])
+
+    points, intervals = _interval({"pair": (np.asarray(x, float), np.asarray(y, float))}, function)
+    return points["pair"], *intervals["pair"]
+
+
+def plot_performance_profiles(scores: Mapping[str, np.ndarray], out: Path, xlabel: str) -> None:
+    """Performance profiles: per strategy, the fraction of runs (over all tasks) scoring above each threshold
+    tau in [0, 1], with 95% bootstrap bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import library, plot_utils
+
+    taus = np.linspace(0.0, 1.0, 41)
+    np.random.seed(_SEED)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        profiles, bands = library.create_performance_profile(dict(scores), taus, reps=BOOTSTRAP_REPS)
+    figure, axis = plt.subplots(figsize=(6, 4.2))
+    plot_utils.plot_performance_profiles(
+        profiles, taus, performance_profile_cis=bands, xlabel=xlabel, ax=axis, labelsize="medium"
+    )
+    axis.legend(list(scores), loc="lower left", fontsize="small")
+    figure.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=120)
+    plt.close(figure)

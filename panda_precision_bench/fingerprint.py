@@ -1,0 +1,97 @@
+"""A fingerprint of an env's dynamics: results made on other dynamics can be recognised by it.
+
+The fingerprint is a SHA-256 (first 16 hex digits) over everything that changes a seeded trajectory:
+
+* the compiled MuJoCo model, every numeric array and option (names and file paths left out, so that the
+  install location does not matter; floats rounded to 10 significant digits, so that the last bits of
+  compiled inertias do not either);
+* the controller's parameters: control period, workspace, task costs and damping, solver, joint limits;
+* the env's parameters: step sizes, substeps, gripper and yaw settings, reward type, termination;
+* the start states and goals that ``reset`` draws for a few seeds (this catches a change of the task's
+  sampling ranges or reset logic without stepping the physics, which could amplify rounding differences
+  between machines).
+
+Thresholds and the episode length are left out: they are the protocol, which a run records beside the
+fingerprint (the episode length lives in gymnasium's ``TimeLimit`` wrapper, outside the env).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+if TYPE_CHECKING:
+    from panda_precision_bench.env import PandaGoalEnv
+
+#: Bump when the fingerprint's recipe changes (never for a change of the dynamics themselves).
+FINGERPRINT_VERSION = 1
+_RESET_SEEDS = range(5)
+_SIGNIFICANT_DIGITS = 10
+
+
+def _canonical(array: np.ndarray) -> bytes:
+    """Bytes of ``array`` with floats rounded to :data:`_SIGNIFICANT_DIGITS` (infinities kept apart)."""
+    array = np.ascontiguousarray(array)
+    if not np.issubdtype(array.dtype, np.floating):
+        return array.tobytes()
+    finite = np.isfinite(array)
+    values = np.where(finite, array, 0.0).astype(np.float64)
+    magnitude = np.where(values == 0.0, 1.0, np.abs(values))
+    scale = 10.0 ** (np.floor(np.log10(magnitude)) - (_SIGNIFICANT_DIGITS - 1))
+    mantissa = np.round(values / scale).astype(np.int64)
+    return mantissa.tobytes() + scale.tobytes() + np.where(finite, 0, np.sign(array)).astype(np.int8).tobytes()
+
+
+def _model_arrays(model: mujoco.MjModel) -> list[tuple[str, np.ndarray]]:
+    """Every numeric array of ``model`` and of its options, by name; names and paths excluded."""
+    arrays = []
+    for owner, prefix in ((model, ""), (model.opt, "opt.")):
+        for name in sorted(dir(owner)):
+            if name.startswith("_") or name.startswith("name_") or name in ("names", "paths"):
+                continue
+            value = getattr(owner, name)
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                value = np.asarray(value)
+            if isinstance(value, np.ndarray) and value.dtype != object:
+                arrays.append((prefix + name, value))
+    return arrays
+
+
+def dynamics_fingerprint(env: PandaGoalEnv) -> str:
+    """The dynamics fingerprint of ``env`` (16 hex digits). ``env`` itself is left as it was: the resets run
+    on a copy."""
+    env = copy.deepcopy(env)
+    digest = hashlib.sha256()
+
+    def add(name: str, value) -> None:
+        digest.update(name.encode())
+        digest.update(_canonical(np.asarray(value)))
+
+    add("version", FINGERPRINT_VERSION)
+    for name, array in _model_arrays(env.model):
+        add(name, array)
+    controller = env.controller
+    add("control_dt", controller.control_dt)
+    add("workspace", [controller.workspace.low, controller.workspace.high])
+    digest.update(json.dumps(controller.parameters(), sort_keys=True).encode())
+    settings = {
+        "task": type(env.task).__qualname__,
+        "max_step_size": env.max_step_size,
+        "max_yaw_step": env.max_yaw_step,
+        "n_substeps": env.n_substeps,
+        "block_gripper": env.block_gripper,
+        "ee_yaw_control": env.ee_yaw_control,
+        "reward_type": env.reward_type,
+        "terminate_on_success": env.terminate_on_success,
+    }
+    digest.update(json.dumps(settings, sort_keys=True).encode())
+    for seed in _RESET_SEEDS:
+        observation, _ = env.reset(seed=seed)
+        for key in sorted(observation):
+            add(f"reset{seed}.{key}", observation[key])
+    return digest.hexdigest()[:16]
