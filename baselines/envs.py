@@ -9,7 +9,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from baselines.errors import UserError
 
-__all__ = ["make_goal_vec_env", "set_thresholds", "task_spec", "threshold_kwargs"]
+__all__ = ["make_goal_vec_env", "task_spec", "threshold_kwargs"]
 
 
 def task_spec(env_id: str) -> Any:
@@ -50,8 +50,3 @@ def make_goal_vec_env(
         vec_env_cls=DummyVecEnv,
         monitor_kwargs={"info_keywords": ("is_success",)},
     )
-
-
-def set_thresholds(env: VecEnv, env_id: str, distance_threshold: float, rotation_threshold: float | None) -> None:
-    """Change the success thresholds of every copy of ``env_id`` in ``env`` (the task's ``set_thresholds``)."""
-    env.env_method("set_thresholds", **threshold_kwargs(env_id, distance_threshold, rotation_threshold))

@@ -4,8 +4,9 @@ Example::
 
     python -m baselines.evaluate runs/reach_1cm_nf_s0 --thresholds 0.05,0.02,0.01,0.005 --episodes 100
 
-Every threshold is evaluated on the same seeded episodes (thresholds are changed on the eval env with the
-task's ``set_thresholds``), so the precision curve is monotone up to the policy's determinism. Writes
+Every threshold is evaluated on the very same episodes (played once; success at each threshold is computed from
+their per-step distances and angles), so a looser threshold never does worse. By default the episodes are
+held-out ones, which neither training nor its evaluations saw. Writes
 ``precision_curve.json``, ``precision_curve.csv`` and ``precision_curve.png`` into the run directory.
 """
 

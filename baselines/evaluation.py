@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -11,7 +11,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv
 
-from baselines.envs import make_goal_vec_env, set_thresholds
+from baselines.envs import make_goal_vec_env
 from baselines.metrics import final_step_success_rate, success_rate
 
 __all__ = [
@@ -68,24 +68,37 @@ class EvalResult:
         return {**values, "outcomes": [outcome.as_list() for outcome in self.outcomes]}
 
 
-class _StepSuccesses:
-    """``evaluate_policy`` callback collecting the per-step ``is_success`` flags and the return of every
-    finished episode, by env and episode index."""
+@dataclass
+class _Episode:
+    """What an evaluation keeps of one episode: which one (env index, index among that env's episodes) and
+    per step its success, distance and (for orientation goals) angle, and its return."""
+
+    env_index: int
+    index: int
+    successes: list[bool] = field(default_factory=list)
+    distances: list[float] = field(default_factory=list)
+    angles: list[float] = field(default_factory=list)
+    episode_return: float = 0.0
+
+
+class _EpisodeRecorder:
+    """``evaluate_policy`` callback recording every finished episode."""
 
     def __init__(self, n_envs: int) -> None:
-        self.current: list[list[bool]] = [[] for _ in range(n_envs)]
-        self.returns = np.zeros(n_envs)
-        self.finished = [0] * n_envs
-        self.episodes: list[tuple[int, int, list[bool], float]] = []  # env, index, per-step successes, return
+        self.current = [_Episode(i, 0) for i in range(n_envs)]
+        self.episodes: list[_Episode] = []
 
     def __call__(self, local_vars: dict[str, Any], _globals: dict[str, Any]) -> None:
-        i = local_vars["i"]
-        self.current[i].append(bool(local_vars["info"].get("is_success", False)))
-        self.returns[i] += float(local_vars["reward"])
+        i, info = local_vars["i"], local_vars["info"]
+        episode = self.current[i]
+        episode.successes.append(bool(info.get("is_success", False)))
+        episode.distances.append(float(info["distance"]))
+        if "angle" in info:
+            episode.angles.append(float(info["angle"]))
+        episode.episode_return += float(local_vars["reward"])
         if local_vars["done"]:
-            self.episodes.append((i, self.finished[i], self.current[i], float(self.returns[i])))
-            self.finished[i] += 1
-            self.current[i], self.returns[i] = [], 0.0
+            self.episodes.append(episode)
+            self.current[i] = _Episode(i, episode.index + 1)
 
 
 def make_eval_env(
@@ -95,39 +108,46 @@ def make_eval_env(
     return make_goal_vec_env(env_id, min(n_episodes, MAX_EVAL_ENVS), distance_threshold, rotation_threshold)
 
 
-def evaluate(model: BaseAlgorithm, env: VecEnv, n_episodes: int, seed: int) -> EvalResult:
-    """Run ``n_episodes`` deterministic-policy episodes on ``env`` after seeding it with ``seed``.
-
-    Seeding before every evaluation makes all evaluations of a run use the same episodes (initial states and
-    goals), so successive points of a learning curve, and the thresholds of a precision curve, differ only by
-    the policy or the threshold.
-    """
+def _play(model: BaseAlgorithm, env: VecEnv, n_episodes: int, seed: int) -> list[_Episode]:
+    """``n_episodes`` deterministic-policy episodes on ``env`` seeded with ``seed``, ordered by env and index
+    (SB3 plays a fixed number of episodes per env; only which env finishes first depends on timing)."""
     env.seed(seed)
-    steps = _StepSuccesses(env.num_envs)
+    recorder = _EpisodeRecorder(env.num_envs)
     evaluate_policy(
         model,
         env,
         n_eval_episodes=n_episodes,
         deterministic=True,
         return_episode_rewards=True,
-        callback=steps,
+        callback=recorder,
         warn=False,
     )
-    # SB3 plays a fixed number of episodes per env; only which env finishes first depends on timing.
-    episodes = sorted(steps.episodes, key=lambda episode: episode[:2])
-    flags = [episode[2] for episode in episodes]
+    return sorted(recorder.episodes, key=lambda episode: (episode.env_index, episode.index))
+
+
+def _result(episodes: Sequence[_Episode], successes: Sequence[Sequence[bool]], returns, seed: int) -> EvalResult:
     outcomes = tuple(
-        EpisodeOutcome(seed + env_index, index, any(successes), bool(successes[-1]), episode_return)
-        for env_index, index, successes, episode_return in episodes
+        EpisodeOutcome(seed + episode.env_index, episode.index, any(steps), bool(steps[-1]), float(episode_return))
+        for episode, steps, episode_return in zip(episodes, successes, returns, strict=True)
     )
     return EvalResult(
-        success_rate=success_rate(flags),
-        final_success_rate=final_step_success_rate(flags),
-        mean_return=float(np.mean([outcome.episode_return for outcome in outcomes])),
+        success_rate=success_rate(successes),
+        final_success_rate=final_step_success_rate(successes),
+        mean_return=float(np.mean(returns)),
         episodes=len(outcomes),
         eval_seed=seed,
         outcomes=outcomes,
     )
+
+
+def evaluate(model: BaseAlgorithm, env: VecEnv, n_episodes: int, seed: int) -> EvalResult:
+    """Run ``n_episodes`` deterministic-policy episodes on ``env`` after seeding it with ``seed``.
+
+    Seeding before every evaluation makes all evaluations of a run use the same episodes (initial states and
+    goals), so successive points of a learning curve differ only by the policy.
+    """
+    episodes = _play(model, env, n_episodes, seed)
+    return _result(episodes, [e.successes for e in episodes], [e.episode_return for e in episodes], seed)
 
 
 def precision_curve(
@@ -138,14 +158,28 @@ def precision_curve(
     n_episodes: int,
     seed: int,
 ) -> list[tuple[float, EvalResult]]:
-    """Evaluate ``model`` on the same seeded episodes at each distance threshold (set with the task's
-    ``set_thresholds``), returning ``(threshold, result)`` pairs in the given order."""
-    env = make_eval_env(env_id, n_episodes, thresholds[0], rotation_threshold)
+    """Evaluate ``model`` at each distance threshold on the very same episodes, returning ``(threshold,
+    result)`` pairs in the given order.
+
+    The policy does not see the threshold, so the episodes are played once, in an env at the loosest
+    threshold (its reset redraws goals already achieved at it, so no episode starts solved at any of the
+    thresholds), and each threshold's success is computed from the recorded per-step distances and angles:
+    a looser threshold never does worse. Returns are those of the sparse reward at each threshold.
+    """
+    env = make_eval_env(env_id, n_episodes, max(thresholds), rotation_threshold)
     try:
-        results = []
-        for threshold in thresholds:
-            set_thresholds(env, env_id, threshold, rotation_threshold)
-            results.append((threshold, evaluate(model, env, n_episodes, seed)))
-        return results
+        episodes = _play(model, env, n_episodes, seed)
     finally:
         env.close()
+    results = []
+    for threshold in thresholds:
+        successes = [
+            [
+                distance <= threshold and (not episode.angles or episode.angles[step] <= rotation_threshold)
+                for step, distance in enumerate(episode.distances)
+            ]
+            for episode in episodes
+        ]
+        returns = [float(sum(steps)) - len(steps) for steps in successes]  # sparse: 0 on success, -1 otherwise
+        results.append((threshold, _result(episodes, successes, returns, seed)))
+    return results

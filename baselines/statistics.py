@@ -99,7 +99,7 @@ def plot_performance_profiles(scores: Mapping[str, np.ndarray], out: Path, xlabe
     plot_utils.plot_performance_profiles(
         profiles, taus, performance_profile_cis=bands, xlabel=xlabel, ax=axis, labelsize="medium"
     )
-    axis.legend(list(scores), loc="lower left", fontsize="small")
+    axis.legend(axis.get_lines(), list(scores), loc="lower left", fontsize="small")  # one line per strategy
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import functools
 import math
+import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -162,14 +163,19 @@ def _train(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.torch_threads)
 
     run_dir = RunDir(args.out)
-    if args.resume:
-        if not run_dir.exists():
-            raise UserError(f"--resume: {run_dir.path} holds no run (no config.json)")
-        _check_resume_flags(args, run_dir)
-        config = training.resume(run_dir, args.timesteps, args.device, progress=not args.no_progress)
-    else:
-        config = _new_config(args)
-        training.start(config, run_dir, args.device, progress=not args.no_progress)
+    try:
+        if args.resume:
+            if not run_dir.exists():
+                raise UserError(f"--resume: {run_dir.path} holds no run (no config.json)")
+            _check_resume_flags(args, run_dir)
+            config = training.resume(run_dir, args.timesteps, args.device, progress=not args.no_progress)
+        else:
+            config = _new_config(args)
+            training.start(config, run_dir, args.device, progress=not args.no_progress)
+    except KeyboardInterrupt as interrupt:  # Ctrl-C: report on a line of its own, then exit as SIGINT would
+        step = interrupt.step if isinstance(interrupt, training.Interrupted) else None
+        print(_interrupted_report(args.out, run_dir, step), file=sys.stderr)
+        return 130
     rows = run_dir.read_metrics()["evaluations"]
     best = max(rows, key=lambda row: row["success_rate"])
     print(
@@ -178,6 +184,26 @@ def _train(args: argparse.Namespace) -> int:
         f"(step {best['timesteps']}); metrics in {run_dir.metrics_csv}"
     )
     return 0
+
+
+def _interrupted_report(out: str, run_dir: RunDir, step: int | None) -> str:
+    """What a Ctrl-C kept and lost, and the command that continues the run (``step``: the step it reached,
+    ``None`` if it came outside training)."""
+    from baselines.training import checkpoint_step
+
+    if not run_dir.exists():
+        return "interrupted before the run was created: nothing was kept"
+    kept = checkpoint_step(run_dir)
+    lines = [f"interrupted at step {step}" if step is not None else "interrupted"]
+    if kept is None:
+        lines.append("kept: nothing (no checkpoint yet); --resume starts the run again")
+    else:
+        lines.append(f"kept: the checkpoint at step {kept} in {run_dir.checkpoints}")
+        if step is not None:
+            lost = step - kept
+            lines.append(f"lost: the {lost} step(s) since that checkpoint" if lost else "lost: nothing")
+    lines.append(f"to continue: ppb train --out {shlex.quote(out)} --resume")
+    return "\n".join(lines)
 
 
 #: The ``train`` command: ``args -> exit code``.

@@ -14,6 +14,7 @@ from __future__ import annotations
 import pickle
 import random
 import shutil
+import sys
 import time
 import zipfile
 from collections.abc import Callable
@@ -41,7 +42,9 @@ __all__ = [
     "BACKENDS",
     "CORRUPT_FILE_ERRORS",
     "TB_LOG_NAME",
+    "Interrupted",
     "build_model",
+    "checkpoint_step",
     "load_checkpoint",
     "load_policy",
     "resume",
@@ -63,6 +66,20 @@ CORRUPT_FILE_ERRORS = (
     RuntimeError,
     OSError,
 )
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during training, raised once the progress bar is closed; ``step`` is the env step reached."""
+
+    def __init__(self, step: int) -> None:
+        super().__init__(step)
+        self.step = step
+
+
+def checkpoint_step(run: RunDir) -> int | None:
+    """The env step of the run's latest checkpoint, ``None`` if it has none."""
+    checkpoint = run.latest_checkpoint()
+    return None if checkpoint is None else int(checkpoint.name.removeprefix("step_"))
 
 
 def build_model(config: RunConfig, env: VecEnv, device: str, tensorboard_log: str | None) -> TQC:
@@ -105,6 +122,7 @@ class _RunCallback(BaseCallback):
         self.run, self.config, self.eval_env, self.rows = run, config, eval_env, rows
         self._wall_time_before = wall_time_s
         self._progress = progress
+        self._bar: tqdm | None = None  # opened when training starts
 
     def _on_training_start(self) -> None:
         self._session_start = time.monotonic()
@@ -129,7 +147,12 @@ class _RunCallback(BaseCallback):
 
     def _on_training_end(self) -> None:
         self._evaluate_and_checkpoint(complete=True)
-        self._bar.close()
+        self.close_progress()
+
+    def close_progress(self) -> None:
+        """Close the progress bar (ending its line), if training got far enough to open it."""
+        if self._bar is not None:
+            self._bar.close()
 
     def _wall_time(self) -> float:
         return self._wall_time_before + time.monotonic() - self._session_start
@@ -177,6 +200,9 @@ def _learn(
             tb_log_name=TB_LOG_NAME,
             reset_num_timesteps=False,
         )
+    except KeyboardInterrupt:
+        callback.close_progress()  # so that what follows is not glued to the bar
+        raise Interrupted(model.num_timesteps) from None
     finally:
         eval_env.close()
         model.env.close()
@@ -249,6 +275,11 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
     return model, state
 
 
+def _say(message: str) -> None:
+    """A status line on stderr (stdout is for results)."""
+    print(message, file=sys.stderr)
+
+
 def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> RunConfig:
     """Continue the run in ``run`` from its latest checkpoint, up to ``timesteps`` (default: the run's own);
     a run killed before its first checkpoint (step 0) is started again."""
@@ -259,13 +290,15 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         config = RunConfig.from_json({**config.to_json(), "timesteps": timesteps})
     metrics = run.read_metrics() if run.metrics_json.exists() else {"complete": False, "evaluations": []}
     if metrics["complete"] and metrics["evaluations"][-1]["timesteps"] == config.timesteps:
-        return config  # finished, nothing to do
+        _say(f"the run in {run.path} is already complete at step {config.timesteps}; --timesteps N extends it")
+        return config
     try:
         load_plugins(config.plugins)
         get_strategy(config.strategy)
     except ValueError as error:
         raise UserError(str(error)) from None
     if run.latest_checkpoint() is None:  # killed before its first checkpoint: nothing to keep, start again
+        _say(f"{run.path} has no checkpoint yet (stopped before its first one): starting the run again")
         shutil.rmtree(run.path)
         start(config, run, device, progress)
         return config
@@ -280,6 +313,7 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     model, state = load_checkpoint(run, env, device)
     if model.num_timesteps > config.timesteps:
         raise UserError(f"the run is already at step {model.num_timesteps}, past --timesteps {config.timesteps}")
+    _say(f"resuming from step {model.num_timesteps} of {config.timesteps}")
     env.seed(config.seed + model.num_timesteps)  # fresh episodes, not the ones the run started with
     extra = {k: v for k, v in run.read_config_json().items() if k not in config.to_json()}
     extra["resumes"] = [*extra.get("resumes", []), {"at_timesteps": model.num_timesteps, "time": utc_now()}]

@@ -9,7 +9,9 @@ so that machine noise hits all alike:
 * ``panda-gym``: the panda-gym v3 env of the same task where there is one and panda-gym is installed;
 * ``make``: the time ``gymnasium.make(ID)`` takes (model built from the URDF, compiled, controller set up).
 
-It prints the median steps/s of each and the ratios env/physics and env/panda-gym.
+It prints the median steps/s of each and the ratios env/physics and env/panda-gym. Rates are steps per second
+of this process's CPU time (``time.process_time``), so that other jobs on the machine change them much less
+than wall-clock rates (all three run in this one process; panda-gym's PyBullet too, in DIRECT mode).
 
     python benchmarks/env_throughput.py --steps 2000 --rounds 3
 """
@@ -72,14 +74,14 @@ def time_env(env_id: str, steps: int, seed: int, record: Recording | None = None
     env.reset(seed=seed)
     if record is not None:
         snapshot(0)
-    start = time.perf_counter()
+    start = time.process_time()
     for index, action in enumerate(actions):
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
             if record is not None:
                 snapshot(index + 1)
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     env.close()
     return steps / elapsed
 
@@ -95,14 +97,14 @@ def time_physics(env_id: str, recording: Recording) -> float:
     """Steps per second of the bare physics replaying ``recording`` on the env's own model."""
     base = gym.make(env_id).unwrapped
     model, data, substeps = base.model, base.data, base.n_substeps
-    start = time.perf_counter()
+    start = time.process_time()
     for index, (control, act) in enumerate(recording.controls):
         if index in recording.starts:
             qpos, qvel, mocap = recording.starts[index]
             data.qpos[:], data.qvel[:], data.mocap_pos[:] = qpos, qvel, mocap
         data.ctrl[:], data.act[:] = control, act
         mujoco.mj_step(model, data, nstep=substeps)
-    return len(recording.controls) / (time.perf_counter() - start)
+    return len(recording.controls) / (time.process_time() - start)
 
 
 def time_panda_gym(env_id: str, steps: int, seed: int) -> float | str:

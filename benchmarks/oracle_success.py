@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 
 import gymnasium as gym
+import numpy as np
 from tqdm import tqdm
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
@@ -30,19 +31,22 @@ def oracle_env_ids() -> list[str]:
 
 def success_rates(
     env_id: str, preset: str, episodes: int, seed: int, progress: tqdm, max_episode_steps: int | None = None
-) -> tuple[float, float]:
+) -> tuple[float, float, list[int]]:
     """Fractions of episodes solved at any step and at the final step, at ``preset`` (and horizon
-    ``max_episode_steps``, the registry's if ``None``)."""
+    ``max_episode_steps``, the registry's if ``None``), and the step of first success of each solved one."""
     env = gym.make(env_id, precision=preset, max_episode_steps=max_episode_steps)
     policy = scripted_policy(env)
     any_step = final_step = 0
+    first_steps = []
     for index in range(episodes):
         outcome = run_episode(env, policy, seed=seed + index)
         any_step += outcome["success_any"]
         final_step += outcome["success_final"]
+        if outcome["first_success_step"] is not None:
+            first_steps.append(outcome["first_success_step"])
         progress.update()
     env.close()
-    return any_step / episodes, final_step / episodes
+    return any_step / episodes, final_step / episodes, first_steps
 
 
 def _threshold_label(preset: str) -> str:
@@ -52,16 +56,30 @@ def _threshold_label(preset: str) -> str:
     return f"{precision.distance * 1000:g} mm / {precision.rotation:g} rad"
 
 
-def markdown_table(results: dict[str, dict[str, tuple[float, float]]], max_episode_steps: int | None) -> str:
+def _percentiles(steps: list[int]) -> str:
+    if not steps:
+        return "-"
+    median, p90 = np.percentile(steps, [50, 90])
+    return f"{median:.0f} / {p90:.0f} / {max(steps)}"
+
+
+def markdown_table(
+    results: dict[str, dict[str, tuple[float, float, list[int]]]], max_episode_steps: int | None
+) -> str:
+    """The success table, with the steps of first success at the loosest preset (what horizons are set from)."""
     presets = list(PRECISION_PRESETS)
+    loosest = _threshold_label(presets[0]).split(" /")[0]
     lines = [
-        "| env | steps | " + " | ".join(_threshold_label(preset) for preset in presets) + " |",
-        "|---|---:|" + "---:|" * len(presets),
+        "| env | steps | "
+        + " | ".join(_threshold_label(preset) for preset in presets)
+        + f" | first success at {loosest}: median / p90 / max |",
+        "|---|---:|" + "---:|" * (len(presets) + 1),
     ]
     for env_id, by_preset in results.items():
         cells = [f"{100 * by_preset[p][0]:.0f} / {100 * by_preset[p][1]:.0f}" for p in presets]
         steps = max_episode_steps or TASKS[env_id].max_episode_steps
-        lines.append(f"| {env_id} | {steps} | " + " | ".join(cells) + " |")
+        first = _percentiles(by_preset[presets[0]][2])
+        lines.append(f"| {env_id} | {steps} | " + " | ".join(cells) + f" | {first} |")
     return "\n".join(lines)
 
 
@@ -84,7 +102,7 @@ def main() -> None:
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
     env_ids = args.env or oracle_env_ids()
-    results: dict[str, dict[str, tuple[float, float]]] = {}
+    results: dict[str, dict[str, tuple[float, float, list[int]]]] = {}
     with tqdm(total=len(env_ids) * len(PRECISION_PRESETS) * args.episodes, unit="episode") as progress:
         for env_id in env_ids:
             results[env_id] = {}

@@ -1,7 +1,8 @@
 """Soak test: one process steps one env for a long time, resets included; does memory grow, does it slow down?
 
 Random actions (seeded), episodes reset at their time limit. Every ``--window`` steps it records the process's
-resident memory and the window's steps/s, and at the end prints them with the two verdicts:
+resident memory and the window's steps/s, and at the end prints them with the two verdicts (rates per second of
+this process's CPU time, so that other jobs on the machine change them little):
 
 * memory growth from the end of the first window to the end (goal: under 50 MB);
 * steps/s of the last window against the first (goal: no slowdown beyond machine noise, 0.95 or more).
@@ -45,7 +46,7 @@ def soak(env_id: str, steps: int, window: int, seed: int) -> list[tuple[int, flo
     env = gym.make(env_id)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
-    rows, started = [], time.perf_counter()
+    rows, started = [], time.process_time()
     with tqdm(total=steps, unit="step", desc=env_id, mininterval=1.0) as progress:
         for done in range(1, steps + 1):
             actions = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
@@ -53,7 +54,7 @@ def soak(env_id: str, steps: int, window: int, seed: int) -> list[tuple[int, flo
             if terminated or truncated:
                 env.reset()
             if done % window == 0:
-                now = time.perf_counter()
+                now = time.process_time()
                 rows.append((done, resident_mb(), window / (now - started)))
                 started = now
                 progress.update(window)
@@ -73,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
 
     rows = soak(args.env, args.steps, args.window, args.seed)
     print(f"\n{args.env}: {args.steps} steps, resets included, random actions (seed {args.seed})\n")
-    print("| steps | resident MB | steps/s in the window |")
+    print("| steps | resident MB | steps per CPU-second in the window |")
     print("|---:|---:|---:|")
     for done, memory, rate in rows:
         print(f"| {done} | {memory:.1f} | {rate:.0f} |")

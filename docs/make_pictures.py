@@ -1,6 +1,6 @@
 """Render the start state of every registered environment, goal ghost included, into docs/images/ENV.png.
 
-    python docs/make_pictures.py [--env PandaPush-v0] [--out docs/images] [--seed 0]
+python docs/make_pictures.py [--env PandaPush-v0] [--out docs/images] [--seed 0]
 """
 
 from __future__ import annotations

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -47,10 +48,48 @@ def _command_envs(args: argparse.Namespace) -> int:
         return 0
     rows = table_rows()
     widths = {key: max(len(key), *(len(str(row[key])) for row in rows)) for key in rows[0]}
-    print("  ".join(key.ljust(width) for key, width in widths.items()))
-    for row in rows:
-        print("  ".join(str(row[key]).ljust(width) for key, width in widths.items()))
+    for line in [{key: key for key in widths}, *rows]:
+        print("  ".join(str(line[key]).ljust(width) for key, width in widths.items()).rstrip())
     return 0
+
+
+class _CommandError(Exception):
+    """Bad input or an unusable machine setup, reported by :func:`main` as one ``error: ...`` line."""
+
+
+def _has_display() -> bool:
+    """Whether a window can be opened: on Linux only with an X11 or Wayland display (other systems: assume so)."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _choose_gl_backend(args: argparse.Namespace) -> None:
+    """Make rendering work without a display: offscreen EGL for --video, a clear error for the --render window.
+
+    gymnasium's MujocoRenderer reads MUJOCO_GL when it creates its OpenGL context (at the first render), so
+    setting it here, before any env renders, is early enough; left unset it tries GLFW, which needs a display.
+    """
+    if args.render and not _has_display():
+        raise _CommandError(
+            "--render opens a window, but there is no display (DISPLAY and WAYLAND_DISPLAY are unset); "
+            "record the episodes with --video OUT.mp4 instead"
+        )
+    if args.video and "MUJOCO_GL" not in os.environ and not _has_display():
+        os.environ["MUJOCO_GL"] = "egl"
+        print("note: no display, rendering offscreen with MUJOCO_GL=egl", file=sys.stderr)
+
+
+def _check_rendering(env: gym.Env) -> None:
+    """Render one frame, so that a missing OpenGL backend is one line of advice instead of a traceback."""
+    try:
+        env.unwrapped.render()
+    except Exception as error:  # noqa: BLE001  (GLFW, EGL and OSMesa fail with unrelated exception types)
+        backend = os.environ.get("MUJOCO_GL", "unset")
+        raise _CommandError(
+            f"cannot render with MUJOCO_GL={backend} ({type(error).__name__}: {error}); "
+            "offscreen rendering needs EGL (MUJOCO_GL=egl, e.g. apt install libegl1) or OSMesa (MUJOCO_GL=osmesa)"
+        ) from None
 
 
 def _command_demo(args: argparse.Namespace) -> int:
@@ -60,7 +99,11 @@ def _command_demo(args: argparse.Namespace) -> int:
     kwargs = {"distance_threshold": args.distance_threshold, "rotation_threshold": args.rotation_threshold}
     kwargs = {key: value for key, value in kwargs.items() if value is not None}
     render_mode = "rgb_array" if args.video else ("human" if args.render else None)
+    if render_mode is not None:
+        _choose_gl_backend(args)
     env = gym.make(args.env, render_mode=render_mode, **kwargs)
+    if render_mode is not None:
+        _check_rendering(env)
     if args.policy == "scripted":
         policy = scripted_policy(env)
     else:
@@ -147,16 +190,24 @@ def positive_int(text: str) -> int:
 
 
 def _fail(message: str) -> int:
-    print(f"ppb: error: {message}", file=sys.stderr)
+    """Report bad input as the baselines' commands do: ``error: ...`` on stderr, exit code 2."""
+    print(f"error: {message}", file=sys.stderr)
     return 2
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
-    except ValueError as error:  # bad user input: say what is wrong, no traceback
+        code = args.func(args)
+        sys.stdout.flush()  # a closed pipe (`ppb envs | head`) fails here, inside the try
+        return code
+    except (ValueError, _CommandError) as error:  # bad user input: say what is wrong, no traceback
         return _fail(str(error))
+    except BrokenPipeError:
+        # The reader went away: point stdout at devnull so that the flush at exit cannot fail again, and
+        # exit as a command killed by SIGPIPE does (128 + 13), as `yes | head` does.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

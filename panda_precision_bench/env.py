@@ -70,8 +70,8 @@ class PandaGoalEnv(GoalEnv):
         block_gripper: hold the fingers closed and drop the finger action; task default if ``None``.
         ee_yaw_control: add a hand-yaw action; task default if ``None``.
         max_step_size: TCP target displacement, in metres, of a full action (5 cm as in panda-gym and Fetch).
-            The target is relative to the measured TCP (as in panda-gym), so under the servo's lag a held
-            full action moves the hand about 2.5 cm per 40 ms step (0.65 m/s).
+            The target is relative to the measured TCP (as in panda-gym); the servos follow each step within
+            the control period, so a held full action moves the hand about 4.9 cm per 40 ms step (1.2 m/s).
         max_yaw_step: hand rotation, in radians, of a full yaw action.
         n_substeps: physics steps per control step (20 x 2 ms = 25 Hz control).
         physics_timestep: MuJoCo timestep in seconds.

@@ -88,8 +88,8 @@ TASKS: dict[str, TaskSpec] = {
             1,
             "pick and place a cube at a goal position and yaw, hand yaw controlled",
         ),
-        # 100 steps: the oracle strikes by step 25 and the puck glides for up to 2 s (50 steps); it rests on the
-        # goal at step 66 (median, 5 mm), 88 at most.
+        # 100 steps: the oracle strikes by step 25 and the puck glides for up to 2 s (50 steps); its first
+        # success (5 cm) comes at step 60 (median), 67 (90th percentile).
         TaskSpec(
             "PandaSlide-v0",
             SlideTask,
@@ -97,16 +97,17 @@ TASKS: dict[str, TaskSpec] = {
             1,
             "strike a puck over a slippery table to rest at a goal beyond reach, gripper closed",
         ),
-        # 150 steps: pushing turns the cube only 6-12 rad per metre; the oracle's first success (5 cm) comes at
-        # step 60-85 (median), 130 (90th percentile).
+        # 250 steps: the pads' flat edge aligns the pushed face with itself, so a push turns the cube only about
+        # 3-7 rad per metre; the oracle's first success (5 cm) comes at step 50 (median), 116 (90th percentile),
+        # 217 at most; with 150 steps it solved 82%, with 250 92%.
         TaskSpec(
             "PandaPushAndRotate-v0",
             PushAndRotateTask,
-            150,
+            250,
             1,
             "push a 4 cm cube to a goal position and yaw on the table, gripper closed",
         ),
-        # 100 steps: the oracle reaches the goal at step 50 (median), 75 (90th percentile), then holds it there.
+        # 100 steps: the oracle reaches the goal at step 48 (median), 87 (90th percentile), then holds it there.
         TaskSpec(
             "PandaPushAndBalance-v0",
             PushAndBalanceTask,
@@ -115,7 +116,7 @@ TASKS: dict[str, TaskSpec] = {
             "push a 4 cm cube up a 45 degree slope to a goal on it and hold it there, gripper closed",
         ),
         # 300 steps: up to two tips, then PushAndRotate's pushing; the oracle's first success (5 cm) comes at
-        # step 140 (median), 240 (90th percentile).
+        # step 73 (median), 155 (90th percentile), 252 at most.
         TaskSpec(
             "PandaFlip-v0",
             FlipTask,

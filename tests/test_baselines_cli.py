@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import subprocess
 import sys
@@ -116,10 +117,36 @@ def test_ppb_has_train_and_eval(tmp_path: Path) -> None:
 
 
 def test_resuming_a_run_killed_before_its_first_checkpoint_starts_it_again(
-    short_run: RunDir, tmp_path: Path
+    short_run: RunDir, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "early"
     out.mkdir()
     (out / "config.json").write_text(short_run.config_file.read_text())
     assert train.main(["--out", str(out), "--resume", "--no-progress"]) == 0
+    assert (
+        "has no checkpoint yet (stopped before its first one): starting the run again" in capsys.readouterr().err
+    )
     assert [row["timesteps"] for row in RunDir(out).read_metrics()["evaluations"]] == [0, 50, 100]
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        "ppb demo PandaNope-v0",
+        "ppb train --out {tmp}/run",
+        "ppb eval {tmp}/run",
+        "ppb sweep --out {tmp}/sweep",
+        "baselines.plot {tmp}/run --out {tmp}/curves.png",
+        "baselines.leaderboard --dir {tmp}/board add {tmp}/run",
+    ],
+)
+def test_every_command_reports_bad_input_as_error_and_exit_code_2(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from panda_precision_bench.cli import main as ppb_main
+
+    program, *argv = command.format(tmp=tmp_path).split()
+    main = ppb_main if program == "ppb" else importlib.import_module(program).main
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "Traceback" not in err

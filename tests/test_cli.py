@@ -1,5 +1,6 @@
 """The ``ppb`` command line and the README's registry table."""
 
+import os
 import re
 import subprocess
 import sys
@@ -11,12 +12,29 @@ from panda_precision_bench.cli import envs_table_markdown, main, presets_table_m
 from panda_precision_bench.registry import TASKS
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+PPB = [sys.executable, "-m", "panda_precision_bench.cli"]
+
+
+def headless() -> dict[str, str]:
+    """The environment of a machine without a display, on which MUJOCO_GL was not chosen."""
+    return {
+        key: value for key, value in os.environ.items() if key not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL")
+    }
 
 
 def test_envs_lists_every_registered_env(capsys):
     assert main(["envs"]) == 0
     out = capsys.readouterr().out
     assert all(env_id in out for env_id in TASKS)
+    assert all(line == line.rstrip() for line in out.splitlines())
+
+
+def test_envs_into_a_closed_pipe_exits_quietly():
+    """`ppb envs | head -1`: the reader is gone before ppb writes (the pipe is closed at once)."""
+    process = subprocess.Popen(PPB + ["envs"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process.stdout.close()
+    err = process.stderr.read()
+    assert process.wait() == 141 and err == ""  # as a command killed by SIGPIPE, without a traceback
 
 
 @pytest.mark.parametrize("name, table", [("envs", envs_table_markdown), ("presets", presets_table_markdown)])
@@ -49,11 +67,28 @@ def test_demo_records_a_video(tmp_path):
 )
 def test_demo_bad_input_is_a_clear_error(capsys, argv, message):
     assert main(argv) == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err  # the prefix of the baselines' commands
+
+
+def test_demo_video_without_a_display_renders_with_egl(tmp_path):
+    video = tmp_path / "reach.mp4"
+    command = PPB + ["demo", "PandaReach-v0", "--policy", "random", "--episodes", "1", "--video", str(video)]
+    result = subprocess.run(command, capture_output=True, text=True, env=headless())
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "note: no display, rendering offscreen with MUJOCO_GL=egl" in result.stderr
+    assert "Traceback" not in result.stderr and "GLFW" not in result.stderr
+    assert video.stat().st_size > 1000
+
+
+def test_demo_render_without_a_display_says_what_to_do():
+    command = PPB + ["demo", "PandaReach-v0", "--episodes", "1", "--render"]
+    result = subprocess.run(command, capture_output=True, text=True, env=headless())
+    assert result.returncode == 2
+    (line,) = result.stderr.splitlines()
+    assert line.startswith("error: --render opens a window, but there is no display") and "--video" in line
 
 
 def test_console_script_help():
-    result = subprocess.run(
-        [sys.executable, "-m", "panda_precision_bench.cli", "demo", "--help"], capture_output=True, text=True
-    )
+    result = subprocess.run(PPB + ["demo", "--help"], capture_output=True, text=True)
     assert result.returncode == 0 and "--distance-threshold" in result.stdout

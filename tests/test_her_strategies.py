@@ -212,3 +212,28 @@ def test_a_registered_custom_strategy_is_used_by_sb3() -> None:
     np.random.seed(5)
     s = relabelled(buffer, batch_size=256, rounds=2)
     np.testing.assert_array_equal(s["goal"][:, 2], s["T"])
+
+
+@pytest.mark.parametrize("env_id", ["PandaPushAndRotate-v0", "PandaPickAndPlaceRotate-v0"])
+def test_next_relabels_of_orientation_goals_succeed_at_a_1e_4_rad_threshold(env_id: str) -> None:
+    # On real rollouts of a task whose goal has an orientation (float32 quaternions), at thresholds no pose
+    # reaches by chance: the next relabels are exactly the transitions' own next achieved goals.
+    from panda_precision_bench.scripted import scripted_policy
+
+    env = DummyVecEnv([lambda: gym.make(env_id, distance_threshold=1e-6, rotation_threshold=1e-4)])
+    buffer = NextFutureHerReplayBuffer(
+        400, env.observation_space, env.action_space, env, n_sampled_goal=K, device="cpu"
+    )
+    policy = scripted_policy(env.envs[0])
+    observation = env.reset()
+    for _ in range(env.envs[0].spec.max_episode_steps + 20):  # one whole episode: the oracle turns the cube
+        action = policy({key: value[0] for key, value in observation.items()})[None].astype(np.float32)
+        next_observation, reward, done, infos = env.step(action)
+        buffer.add(observation, next_observation, action, reward, done, infos)
+        observation = next_observation
+    np.random.seed(0)
+    batch = buffer.sample(2048)
+    goal, next_achieved = batch.observations["desired_goal"], batch.next_observations["achieved_goal"]
+    is_next = (goal == next_achieved).all(dim=1).numpy()
+    assert is_next.sum() > 200
+    assert (batch.rewards[is_next, 0].numpy() == 0.0).all()

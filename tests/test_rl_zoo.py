@@ -44,6 +44,23 @@ def test_conf_has_every_task_and_either_strategy(monkeypatch: pytest.MonkeyPatch
         load_conf(monkeypatch, PPB_STRATEGY="nope")
 
 
+def test_loading_the_conf_says_it_defaults_to_the_paper_budget(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for key in ("PPB_PRESET", "PPB_STRATEGY", "PPB_PLUGINS"):
+        monkeypatch.delenv(key, raising=False)
+    paper = load_conf(monkeypatch)["PandaReach-v0"]
+    assert paper["n_timesteps"] == 1_000_000 and paper["buffer_size"] == 1_000_000
+    assert paper["policy_kwargs"]["net_arch"] == [512, 512, 512]
+    (notice,) = capsys.readouterr().err.splitlines()
+    assert "preset paper (PPB_PRESET, the default), strategy next_future (PPB_STRATEGY)" in notice
+    assert "1,000,000 steps per run (rl-zoo3 -n N)" in notice and "PPB_PRESET=small with -n 10000" in notice
+
+    load_conf(monkeypatch, PPB_PRESET="small", PPB_STRATEGY="future")
+    (notice,) = capsys.readouterr().err.splitlines()
+    assert "preset small (PPB_PRESET), strategy future (PPB_STRATEGY)" in notice and "days" not in notice
+
+
 def test_rl_zoo_trains_with_the_conf_and_logs_success(tmp_path: Path) -> None:
     command = [
         sys.executable, "-m", "rl_zoo3.train", "--algo", "tqc", "--env", "PandaReach-v0",
@@ -54,6 +71,7 @@ def test_rl_zoo_trains_with_the_conf_and_logs_success(tmp_path: Path) -> None:
     environ = {**os.environ, "PPB_STRATEGY": "future", "PPB_PRESET": "small", "OMP_NUM_THREADS": "1"}
     result = subprocess.run(command, capture_output=True, text=True, env=environ, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
+    assert result.stderr.count("tqc.py: preset small (PPB_PRESET), strategy future") == 1  # said once
     run = tmp_path / "tqc" / "PandaReach-v0_1"
     assert (run / "PandaReach-v0.zip").exists()
     with open(run / "0.monitor.csv", encoding="utf-8") as file:
@@ -63,3 +81,18 @@ def test_rl_zoo_trains_with_the_conf_and_logs_success(tmp_path: Path) -> None:
     config = (run / "PandaReach-v0" / "config.yml").read_text()
     assert "baselines.strategies.FutureHerReplayBuffer" in config
     assert "distance_threshold: 0.02" in (run / "PandaReach-v0" / "args.yml").read_text()
+
+
+def test_rl_zoo_takes_the_paper_preset_by_default(tmp_path: Path) -> None:
+    """The default (paper) entries are accepted by rl-zoo3 (100 steps, before learning starts: no updates)."""
+    command = [
+        sys.executable, "-m", "rl_zoo3.train", "--algo", "tqc", "--env", "PandaReach-v0",
+        "--gym-packages", "panda_precision_bench", "-conf", str(CONF), "-n", "100", "--seed", "0",
+        "--log-folder", str(tmp_path), "--eval-freq", "-1",
+    ]  # fmt: skip
+    environ = {key: value for key, value in os.environ.items() if not key.startswith("PPB_")}
+    result = subprocess.run(command, capture_output=True, text=True, env={**environ, "OMP_NUM_THREADS": "1"})
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert result.stderr.count("tqc.py: preset paper (PPB_PRESET, the default), strategy next_future") == 1
+    config = (tmp_path / "tqc" / "PandaReach-v0_1" / "PandaReach-v0" / "config.yml").read_text()
+    assert "baselines.strategies.NextFutureHerReplayBuffer" in config and "- 2048" in config

@@ -106,11 +106,12 @@ def test_a_cube_left_on_the_slope_slides_down():
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_a_cube_pressed_by_the_hand_stays_on_the_slope(seed):
-    # The oracle pushes the cube up to its goal and presses it there: the cube then stays put.
-    env = gym.make("PandaPushAndBalance-v0", precision="ultra")
+    # The oracle pushes the cube up to its goal and presses it there: the cube then stays put. (The episode
+    # is lengthened so that the hold can be watched for 1 s after a late arrival: seed 1 arrives at step 74.)
+    env = gym.make("PandaPushAndBalance-v0", precision="ultra", max_episode_steps=150)
     policy = scripted_policy(env)
     observation, _ = env.reset(seed=seed)
-    for _ in range(70):
+    for _ in range(100):
         observation, _, _, _, info = env.step(policy(observation))
         if info["is_success"]:
             break

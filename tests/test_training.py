@@ -17,7 +17,7 @@ import pytest
 import panda_precision_bench  # noqa: F401  (registers the environments)
 from baselines import train
 from baselines.rundir import RunDir
-from baselines.training import load_policy
+from baselines.training import checkpoint_step, load_policy
 
 
 @pytest.mark.slow
@@ -91,3 +91,50 @@ def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -
     run.config_file.write_text(json.dumps({**config, "dynamics_fingerprint": "0123456789abcdef"}))
     other = subprocess.run(_train_command(out, "--resume", "--timesteps", "1800"), capture_output=True, text=True)
     assert other.returncode != 0 and "dynamics 0123456789abcdef" in other.stderr
+
+
+def _default_sigint() -> None:
+    """In the child: SIGINT raises KeyboardInterrupt even where the tests run with it ignored (background jobs)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def test_ctrl_c_says_what_was_kept_and_lost_and_how_to_resume(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    run = RunDir(out)
+    flags = ["--env", "PandaReach-v0", "--preset", "small", "--timesteps", "100000", "--eval-freq", "50",
+             "--eval-episodes", "2"]  # fmt: skip
+    command = [sys.executable, "-m", "baselines.train", "--out", str(out), "--device", "cpu", *flags]  # with a bar
+    with open(tmp_path / "stderr.txt", "w+", encoding="utf-8") as stderr:
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stderr, preexec_fn=_default_sigint)
+        try:  # Ctrl-C once a checkpoint after step 0 exists
+            deadline = time.monotonic() + 300
+            while (checkpoint_step(run) or 0) < 50:
+                assert process.poll() is None and time.monotonic() < deadline
+                time.sleep(0.05)
+            process.send_signal(signal.SIGINT)
+            assert process.wait(timeout=120) == 130
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        stderr.seek(0)
+        err = stderr.read()
+    assert "Traceback" not in err
+    kept = checkpoint_step(run)
+    interrupted, *report = err.replace("\r", "\n").splitlines()[-4:]  # the bar redraws its line with \r
+    assert interrupted.startswith("interrupted at step "), err[-2000:]  # on a line of its own, not the bar's
+    step = int(interrupted.removeprefix("interrupted at step "))
+    assert report == [
+        f"kept: the checkpoint at step {kept} in {run.checkpoints}",
+        f"lost: the {step - kept} step(s) since that checkpoint" if step > kept else "lost: nothing",
+        f"to continue: ppb train --out {out} --resume",
+    ]
+
+    resumed = subprocess.run(
+        _train_command(out, "--resume", "--timesteps", str(kept + 50)), capture_output=True, text=True
+    )
+    assert resumed.returncode == 0 and f"resuming from step {kept} of {kept + 50}" in resumed.stderr
+    again = subprocess.run(
+        _train_command(out, "--resume", "--timesteps", str(kept + 50)), capture_output=True, text=True
+    )
+    assert again.returncode == 0 and f"already complete at step {kept + 50}" in again.stderr

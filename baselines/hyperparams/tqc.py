@@ -8,14 +8,19 @@ Usage (from the repository root, or with ``baselines`` installed)::
 Environment variables choose what the entries contain (rl-zoo3 keys hyperparameters by env id only):
 
 ``PPB_STRATEGY``  registered HER strategy (default ``next_future``), e.g. ``future``;
-``PPB_PRESET``    preset of ``baselines.presets`` (default ``paper``);
+``PPB_PRESET``    preset of ``baselines.presets`` (default ``paper``: the paper's networks, days on a CPU;
+                  ``small`` trains in minutes);
 ``PPB_PLUGINS``   comma-separated modules or ``.py`` files registering extra strategies.
+
+Every entry trains for ``N_TIMESTEPS`` env steps unless rl-zoo3's ``-n`` says otherwise. Loading the file
+prints the preset, strategy and budget in use to stderr, since the defaults are the paper's full budget.
 
 Thresholds are env kwargs: ``--env-kwargs distance_threshold:0.01``. ``is_success`` is logged through the
 Monitor (``monitor_kwargs``), since rl-zoo3 only does that itself for the gym/panda-gym robotics entry points.
 """
 
 import os
+import sys
 
 from baselines.presets import get_preset
 from baselines.strategies import get_strategy, load_plugins
@@ -24,10 +29,26 @@ from panda_precision_bench.registry import TASKS
 load_plugins(plugin for plugin in os.environ.get("PPB_PLUGINS", "").split(",") if plugin)
 _strategy = get_strategy(os.environ.get("PPB_STRATEGY", "next_future"))
 _preset = get_preset(os.environ.get("PPB_PRESET", "paper"))
+N_TIMESTEPS = 1_000_000
+
+
+def _notice() -> str:
+    """What the entries train, in one line: the defaults are the paper's full budget, days on a CPU."""
+    default = "" if "PPB_PRESET" in os.environ else ", the default"
+    line = (
+        f"tqc.py: preset {_preset.name} (PPB_PRESET{default}), strategy {_strategy.name} (PPB_STRATEGY), "
+        f"{N_TIMESTEPS:,} steps per run (rl-zoo3 -n N)"
+    )
+    if _preset.name == "paper":
+        line += "; this takes days on a CPU: PPB_PRESET=small with -n 10000 trains PandaReach-v0 in minutes"
+    return line
+
+
+print(_notice(), file=sys.stderr)
 
 hyperparams = {
     env_id: {
-        "n_timesteps": 1_000_000,
+        "n_timesteps": N_TIMESTEPS,
         "policy": "MultiInputPolicy",
         "monitor_kwargs": {"info_keywords": ("is_success",)},
         **_preset.tqc_kwargs(_strategy),

@@ -55,17 +55,21 @@ def scripted_policy(env) -> Policy:
     return oracle(base)
 
 
-def run_episode(env, policy: Policy, seed: int | None = None) -> dict[str, float | bool]:
-    """One episode; returns whether the goal was achieved at any step and at the final step."""
+def run_episode(env, policy: Policy, seed: int | None = None) -> dict[str, float | bool | int | None]:
+    """One episode; returns whether the goal was achieved at any step and at the final step, the step of the
+    first success (``None`` if never), the episode's length and the final distance."""
     observation, info = env.reset(seed=seed)
-    ever, steps = info["is_success"], 0
+    first, steps = (0 if info["is_success"] else None), 0
     while True:
         observation, _, terminated, truncated, info = env.step(policy(observation))
-        ever, steps = ever or info["is_success"], steps + 1
+        steps += 1
+        if first is None and info["is_success"]:
+            first = steps
         if terminated or truncated:
             return {
-                "success_any": bool(ever),
+                "success_any": first is not None,
                 "success_final": bool(info["is_success"]),
+                "first_success_step": first,
                 "steps": steps,
                 "final_distance": info["distance"],
             }

@@ -30,11 +30,15 @@ class PushAndBalanceOracle:
     #: Gap between pads and cube from which a push starts.
     standoff = 0.006
     #: Push per step on the table and up the slope (m), and the share of the remaining distance per step.
-    push_step = 0.015
+    #: push_step: with the new hand, which covers each commanded step, 0.008 gave 83/69 | 75/65 | 68/64 | 62/62
+    #: over 100 episodes (5 cm | 2 cm | 1 cm | 5 mm, any/final %) where 0.015 gave 79/69 | 74/66 | 69/63 | 61/57
+    #: and 0.009 gave 78/59 | 69/58 | 62/57 | 56/53; 0.006 is too slow (58/40 at 5 cm over 50).
+    push_step = 0.008
     climb_step = 0.012
     gain = 0.7
     #: Within this distance (m) of the goal up the slope the hand holds, sinking this much (m) per step.
-    hold_distance = 0.003
+    #: 5 mm rather than 3 mm: 62/62 against 62/59 final at 5 mm over 100 episodes (with push_step 0.008).
+    hold_distance = 0.005
     hold_sink = 0.0005
     #: Where the cube lines up with the goal before going up: this far (m) short of touching the slope, to
     #: this precision (m).
@@ -67,7 +71,7 @@ class PushAndBalanceOracle:
             if abs(remaining) < self.hold_distance:
                 # Holding: the loaded pads creep up the cube's face; keep them from riding over its edge.
                 target[2] = min(target[2], hand[2] - self.hold_sink)
-            return move_action(env, target)
+            return move_action(env, target, gain=1.0)
         # On the table: to a point in line with the goal short of the slope, then along that line.
         stage = np.array([RAMP_START_X - CUBE_HALF_SIZE - self.stage_distance, goal[1]])
         if cube[0] < stage[0] and float(np.linalg.norm(stage - cube[:2])) > self.stage_tolerance:
@@ -82,7 +86,7 @@ class PushAndBalanceOracle:
         behind = -contact - self.standoff - 0.01 < along < -contact + 0.01
         if behind and abs(lateral) < self.lateral_tolerance and hand[2] < self.push_height + 0.01:
             target = hand[:2] + self.push_step * direction - lateral * sideways
-            return move_action(env, np.array([*target, self.push_height]))
+            return move_action(env, np.array([*target, self.push_height]), gain=1.0)
         stand = cube[:2] - (contact + self.standoff) * direction
         action = approach(
             env, stand, cube[:2], CUBE_HALF_SIZE * np.sqrt(2) + 0.025, self.push_height, self.travel_height

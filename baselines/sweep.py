@@ -1,0 +1,679 @@
+"""``ppb sweep`` / ``python -m baselines.sweep``: train a grid of runs (envs x strategies x thresholds x seeds).
+
+Every run is an ordinary run directory ``OUT/<env>/<strategy>/d<threshold>/seed<seed>``, trained by
+``python -m baselines.train`` with its output in ``<run dir>.log``. Running the same command again skips the
+finished runs and resumes the interrupted ones from their last checkpoint.
+
+Example::
+
+    ppb sweep --envs PandaReach-v0,PandaPush-v0 --strategies future,next_future --seeds 0-4 \\
+        --thresholds 0.05,0.02 --preset small --timesteps 20000 --eval-freq 1000 --out runs/sweep
+    ppb sweep --grid leaderboard/grids/paper.json --out runs/paper --dry-run
+    ppb sweep --grid leaderboard/grids/paper.json --out runs/paper --executor ray --address auto \\
+        --gpus-per-trial 0.25
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import functools
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
+from itertools import product
+from pathlib import Path
+from typing import Any
+
+from baselines import train
+from baselines.errors import UserError, run_command
+from panda_precision_bench.cli import positive_int
+
+__all__ = ["Grid", "Run", "add_arguments", "load_grid", "main", "parse_seeds", "plan", "run"]
+
+#: Env steps per second of one training on one CPU thread, per preset (after ``learning_starts``), on the
+#: 2-core development machine. ``small``: ``benchmarks/train_throughput.py --presets small --steps 500
+#: --threads 1`` on PandaPush-v0, with other engineers' jobs on the machine. ``paper``: 2 steps/s single-threaded,
+#: as measured by others on the same machine (batch 2048 and 3 x 512 networks: the gradient step dominates).
+THROUGHPUT = {"small": 28.9, "paper": 2.0}
+
+#: Seconds between two looks at the running trainings.
+POLL_S = 1.0
+#: Seconds between two progress lines when only the step counts changed (a change of state prints at once).
+PRINT_S = 30.0
+
+#: Keys of a ``--grid`` file (and of :class:`Grid`); ``notes`` is free text, ignored.
+GRID_KEYS = (
+    "envs",
+    "strategies",
+    "thresholds",
+    "seeds",
+    "preset",
+    "timesteps",
+    "eval_freq",
+    "eval_episodes",
+    "n_envs",
+    "rotation_threshold",
+    "plugins",
+)
+REQUIRED_KEYS = ("envs", "strategies", "thresholds", "seeds", "timesteps")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A validated grid: the product of its envs, strategies, thresholds (m) and seeds, with shared settings."""
+
+    envs: tuple[str, ...]
+    strategies: tuple[str, ...]
+    thresholds: tuple[float, ...]
+    seeds: tuple[int, ...]
+    preset: str
+    timesteps: int
+    eval_freq: int
+    eval_episodes: int
+    n_envs: int
+    rotation_threshold: float | None
+    plugins: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a grid: where it lives, the configuration it must hold and its state on disk.
+
+    ``state`` is ``new`` (no directory yet), ``resume`` (interrupted, or a shorter budget), ``done`` (complete
+    at the budget) or ``conflict`` (the directory holds something else, explained in ``problem``)."""
+
+    path: Path
+    config: Any  # baselines.rundir.RunConfig, imported lazily so that --help stays fast
+    state: str
+    problem: str = ""
+
+    @property
+    def log(self) -> Path:
+        return self.path.with_name(self.path.name + ".log")
+
+    @property
+    def name(self) -> str:
+        c = self.config
+        return f"{c.env_id}/{c.strategy}/d{c.distance_threshold:g}/seed{c.seed}"
+
+    def train_args(self) -> list[str]:
+        """``baselines.train`` flags for this run (new or resumed), without device and thread settings."""
+        c = self.config
+        if self.state == "resume":
+            return ["--out", str(self.path), "--resume", "--timesteps", str(c.timesteps)]
+        flags = {
+            "--env": c.env_id,
+            "--strategy": c.strategy,
+            "--preset": c.preset,
+            "--distance-threshold": repr(c.distance_threshold),
+            "--rotation-threshold": None if c.rotation_threshold is None else repr(c.rotation_threshold),
+            "--seed": c.seed,
+            "--timesteps": c.timesteps,
+            "--eval-freq": c.eval_freq,
+            "--eval-episodes": c.eval_episodes,
+            "--n-envs": c.n_envs,
+        }
+        args = ["--out", str(self.path)]
+        for flag, value in flags.items():
+            if value is not None:
+                args += [flag, str(value)]
+        for plugin in c.plugins:
+            args += ["--plugin", plugin]
+        return args
+
+
+# --- the grid ---------------------------------------------------------------------------------------------------
+
+
+def parse_seeds(value: str | Sequence[int]) -> tuple[int, ...]:
+    """Seeds from ``"0-9"``, ``"0,3,5"``, ``"0-4,8"`` or a list of integers; :class:`UserError` for anything else
+    (negative, reversed range, duplicates, empty)."""
+    if isinstance(value, str):
+        seeds: list[int] = []
+        for item in value.split(","):
+            low, dash, high = item.strip().partition("-")
+            try:
+                bounds = (int(low), int(high)) if dash else (int(low), int(low))
+            except ValueError:
+                raise UserError(
+                    f"bad seed list {value!r}: {item.strip()!r} is not a seed or a range A-B"
+                ) from None
+            if bounds[0] > bounds[1]:
+                raise UserError(f"bad seed list {value!r}: range {item.strip()!r} is empty")
+            seeds += range(bounds[0], bounds[1] + 1)
+    elif isinstance(value, list) and all(isinstance(seed, int) and not isinstance(seed, bool) for seed in value):
+        seeds = list(value)
+    else:
+        raise UserError(f"bad seed list {value!r}: give a string like '0-9' or '0,3,5', or a list of integers")
+    if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise UserError(f"bad seed list {value!r}: seeds must be distinct non-negative integers")
+    return tuple(seeds)
+
+
+def _names(key: str, value: str | Sequence[str]) -> tuple[str, ...]:
+    """A comma-separated string or a list of names, non-empty and without repeats."""
+    names = [name.strip() for name in value.split(",")] if isinstance(value, str) else list(value)
+    if not names or not all(isinstance(name, str) and name for name in names) or len(set(names)) != len(names):
+        raise UserError(f"bad {key} {value!r}: give distinct names, comma-separated")
+    return tuple(names)
+
+
+def _positive_numbers(key: str, value: str | Sequence[float]) -> tuple[float, ...]:
+    """A comma-separated string or a list of distinct positive finite numbers."""
+    items = value.split(",") if isinstance(value, str) else value
+    try:
+        numbers = [float(item) for item in items]
+    except (TypeError, ValueError):
+        raise UserError(f"bad {key} {value!r}: give positive numbers, comma-separated") from None
+    if not numbers or not all(0 < n < math.inf for n in numbers) or len(set(numbers)) != len(numbers):
+        raise UserError(f"bad {key} {value!r}: give distinct positive numbers, comma-separated")
+    return tuple(numbers)
+
+
+def _positive_int(key: str, value: Any) -> int:
+    """``value`` of the grid key ``key`` if it is a positive integer (JSON values are not parsed by argparse)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        raise UserError(f"bad {key} {value!r}: must be a positive integer")
+    return value
+
+
+def load_grid_file(path: str) -> dict[str, Any]:
+    """The keys of a ``--grid`` JSON file; :class:`UserError` if it is missing, invalid or has unknown keys."""
+    try:
+        values = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UserError(f"no grid file {path}") from None
+    except (OSError, ValueError) as error:
+        raise UserError(f"grid file {path} is unreadable ({error})") from None
+    if not isinstance(values, dict):
+        raise UserError(f"grid file {path} must hold a JSON object")
+    unknown = sorted(values.keys() - {*GRID_KEYS, "notes"})
+    if unknown:
+        raise UserError(f"grid file {path}: unknown keys {unknown}; known: {', '.join(GRID_KEYS)}")
+    values.pop("notes", None)
+    return values
+
+
+def _absolute(plugin: str) -> str:
+    """Plugin files as absolute paths, as ``baselines.train`` records them (so that configs compare equal)."""
+    return str(Path(plugin).resolve()) if plugin.endswith(".py") else plugin
+
+
+def load_grid(values: dict[str, Any]) -> Grid:
+    """Validate merged grid values (file keys overridden by flags) into a :class:`Grid`; unknown envs,
+    strategies (after loading the plugins) and presets are a :class:`UserError` naming the value."""
+    from baselines.presets import PRESETS
+    from baselines.strategies import get_strategy, load_plugins
+    from panda_precision_bench.registry import TASKS
+
+    missing = [key for key in REQUIRED_KEYS if values.get(key) is None]
+    if missing:
+        raise UserError(f"the grid needs {', '.join('--' + key.replace('_', '-') for key in missing)}")
+    envs = _names("envs", values["envs"])
+    for env_id in envs:
+        if env_id not in TASKS:
+            raise UserError(f"unknown environment {env_id!r}; known: {', '.join(TASKS)}")
+    plugins = tuple(_absolute(plugin) for plugin in values.get("plugins") or ())
+    strategies = _names("strategies", values["strategies"])
+    try:
+        load_plugins(plugins)
+        for strategy in strategies:
+            get_strategy(strategy)
+    except ValueError as error:
+        raise UserError(str(error)) from None
+    preset = values.get("preset", train.DEFAULTS["preset"])
+    if preset not in PRESETS:
+        raise UserError(f"unknown preset {preset!r}; known presets: {', '.join(PRESETS)}")
+    settings = {key: values.get(key, train.DEFAULTS[key]) for key in ("eval_freq", "eval_episodes", "n_envs")}
+    grid = Grid(
+        envs=envs,
+        strategies=strategies,
+        thresholds=_positive_numbers("thresholds", values["thresholds"]),
+        seeds=parse_seeds(values["seeds"]),
+        preset=preset,
+        timesteps=_positive_int("timesteps", values["timesteps"]),
+        **{key: _positive_int(key, value) for key, value in settings.items()},
+        rotation_threshold=None
+        if values.get("rotation_threshold") is None
+        else _positive_numbers("rotation_threshold", [values["rotation_threshold"]])[0],
+        plugins=plugins,
+    )
+    if grid.timesteps % grid.n_envs:
+        raise UserError(f"timesteps ({grid.timesteps}) must be a multiple of n_envs ({grid.n_envs})")
+    return grid
+
+
+# --- the runs and their states ----------------------------------------------------------------------------------
+
+
+def run_config(grid: Grid, env_id: str, strategy: str, threshold: float, seed: int) -> Any:
+    """The RunConfig that ``baselines.train`` records for this point of the grid: the task's rotation threshold
+    unless the grid sets one (orientation tasks only), eval_freq rounded up to whole episodes of all envs."""
+    from baselines.rundir import RunConfig
+    from panda_precision_bench.registry import TASKS
+
+    spec = TASKS[env_id]
+    rotation = spec.rotation_threshold
+    if rotation is not None and grid.rotation_threshold is not None:
+        rotation = grid.rotation_threshold
+    episode_steps = grid.n_envs * spec.max_episode_steps
+    return RunConfig(
+        env_id=env_id,
+        strategy=strategy,
+        preset=grid.preset,
+        distance_threshold=threshold,
+        rotation_threshold=rotation,
+        seed=seed,
+        timesteps=grid.timesteps,
+        eval_freq=math.ceil(grid.eval_freq / episode_steps) * episode_steps,
+        eval_episodes=grid.eval_episodes,
+        n_envs=grid.n_envs,
+        plugins=grid.plugins,
+    )
+
+
+def run_state(path: Path, wanted: Any) -> tuple[str, str]:
+    """``(state, problem)`` of the run directory ``path`` that should hold the RunConfig ``wanted``."""
+    from baselines.rundir import RunDir
+
+    run = RunDir(path)
+    if not path.exists() or not any(path.iterdir()):
+        return "new", ""
+    try:
+        have = run.read_config()
+        metrics = run.read_metrics() if run.metrics_json.exists() else {"complete": False, "evaluations": []}
+    except UserError as error:
+        return "conflict", str(error)
+    different = [
+        f"{f.name}={getattr(have, f.name)!r}, not {getattr(wanted, f.name)!r}"
+        for f in fields(wanted)
+        if f.name != "timesteps" and getattr(have, f.name) != getattr(wanted, f.name)
+    ]
+    if have.timesteps > wanted.timesteps:
+        different.append(f"timesteps={have.timesteps}, more than {wanted.timesteps}")
+    if different:
+        return "conflict", f"{path} holds a different run ({'; '.join(different)}): move it away or change --out"
+    rows = metrics["evaluations"]
+    if metrics["complete"] and rows and rows[-1]["timesteps"] == wanted.timesteps:
+        return "done", ""
+    return "resume", ""
+
+
+def plan(grid: Grid, out: Path) -> list[Run]:
+    """Every run of ``grid`` under ``out`` with its state, ordered seed by seed (the first seed of every
+    configuration, then the second, ...) so that an interrupted sweep leaves comparable partial results."""
+    runs = []
+    for seed, env_id, strategy, threshold in product(grid.seeds, grid.envs, grid.strategies, grid.thresholds):
+        path = (out / env_id / strategy / f"d{threshold:g}" / f"seed{seed}").absolute()
+        config = run_config(grid, env_id, strategy, threshold, seed)
+        runs.append(Run(path, config, *run_state(path, config)))
+    return runs
+
+
+def steps_done(run: Run) -> int:
+    """Env steps of the last evaluation written by the run (0 if none yet or unreadable mid-replace)."""
+    try:
+        rows = json.loads((run.path / "metrics.json").read_text(encoding="utf-8"))["evaluations"]
+    except (OSError, ValueError, KeyError):
+        return 0
+    return rows[-1]["timesteps"] if rows else 0
+
+
+def steps_left(run: Run) -> int:
+    """Env steps this run still has to train."""
+    if run.state == "done" or run.state == "conflict":
+        return 0
+    return run.config.timesteps - (steps_done(run) if run.state == "resume" else 0)
+
+
+def _duration(seconds: float) -> str:
+    """A duration in seconds as minutes, hours or days."""
+    if seconds < 3600:
+        return f"{seconds / 60:.1f} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def print_plan(runs: Sequence[Run], grid: Grid, jobs: int) -> None:
+    """The ``--dry-run`` output: one line per run with its state, then counts, env steps and the wall time
+    estimated from :data:`THROUGHPUT` with ``jobs`` trainings in parallel (one core each)."""
+    for run in runs:
+        print(f"{run.state:8} {run.name}" + (f"  ({run.problem})" if run.problem else ""))
+    counts = {state: sum(run.state == state for run in runs) for state in ("new", "resume", "done", "conflict")}
+    left = sum(steps_left(run) for run in runs)
+    print(f"{len(runs)} runs: " + ", ".join(f"{count} {state}" for state, count in counts.items()))
+    print(f"env steps: {len(runs) * grid.timesteps} in all, {left} left to train")
+    rate = THROUGHPUT.get(grid.preset)
+    parallel = max(1, min(jobs, sum(steps_left(run) > 0 for run in runs)))
+    if rate is None:
+        print(f"no measured throughput for preset {grid.preset!r}: no wall-time estimate")
+    else:
+        seconds = left / (rate * parallel)
+        print(
+            f"estimated wall time: {_duration(seconds)} at {rate:g} env steps/s per run "
+            f"(preset {grid.preset}, one CPU thread each), {parallel} parallel jobs"
+        )
+
+
+# --- running ----------------------------------------------------------------------------------------------------
+
+
+def child_env(threads: int) -> dict[str, str]:
+    """The environment of a training: BLAS and OpenMP limited to ``threads``, so parallel runs don't fight."""
+    return {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
+
+
+def _die_with_parent() -> Callable[[], None] | None:
+    """A ``preexec_fn`` (Linux) that makes the child get SIGKILL when its parent dies, so that a killed sweep (or
+    Ray worker) leaves no training behind writing into a run directory that the next sweep resumes. The libc
+    function is looked up here, before the fork."""
+    if sys.platform != "linux":
+        return None
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    return lambda: prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+
+
+def start_training(run: Run, device: str, threads: int) -> subprocess.Popen:
+    """Start ``python -m baselines.train`` for ``run`` with ``threads`` CPU threads, appending its stdout and
+    stderr to ``run.log``."""
+    command = [sys.executable, "-m", "baselines.train", *run.train_args()]
+    command += ["--device", device, "--torch-threads", str(threads), "--no-progress"]
+    run.log.parent.mkdir(parents=True, exist_ok=True)
+    with open(run.log, "a", encoding="utf-8") as log:
+        log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} sweep: {' '.join(command)}\n")
+        log.flush()
+        return subprocess.Popen(
+            command, stdout=log, stderr=subprocess.STDOUT, env=child_env(threads), preexec_fn=_die_with_parent()
+        )
+
+
+class Progress:
+    """Grid-level progress lines: done / running / failed / pending counts and the aggregate env steps/s of
+    this sweep's trainings (read from their ``metrics.json``, so it moves at evaluation points)."""
+
+    def __init__(self, todo: Sequence[Run], done_before: int, failed_before: int) -> None:
+        self.todo = list(todo)
+        self.done_before = done_before
+        self.failed_before = failed_before
+        self.base = {run.path: steps_done(run) if run.state == "resume" else 0 for run in todo}
+        self.start = time.monotonic()
+        self.last: tuple[int, ...] = ()
+        self.last_print = -math.inf
+
+    def update(self, finished: int, running: int, failed: int) -> None:
+        """Print a line if the counts (among the runs to train) changed, or the env steps did and
+        :data:`PRINT_S` passed since the last line."""
+        trained = sum(max(0, steps_done(run) - self.base[run.path]) for run in self.todo)
+        counts = (finished, running, failed)
+        now = time.monotonic()
+        if counts == self.last[:3] and (trained == self.last[3] or now - self.last_print < PRINT_S):
+            return
+        self.last, self.last_print = (*counts, trained), now
+        pending = len(self.todo) - finished - running - failed
+        rate = trained / max(now - self.start, 1e-9)
+        print(
+            f"[{time.strftime('%H:%M:%S')}] sweep: {self.done_before + finished} done, {running} running, "
+            f"{self.failed_before + failed} failed, {pending} pending; {trained} env steps trained, "
+            f"{rate:.1f} env steps/s",
+            flush=True,
+        )
+
+
+def run_local(todo: Sequence[Run], jobs: int, device: str, progress: Progress) -> dict[Path, str]:
+    """Train ``todo`` as subprocesses, ``jobs`` at a time, one thread each; ``{path: problem}`` of the failed."""
+    pending = list(reversed(todo))
+    running: dict[subprocess.Popen, Run] = {}
+    failed: dict[Path, str] = {}
+    finished = 0
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                run = pending.pop()
+                running[start_training(run, device, threads=1)] = run
+            for process in [p for p in running if p.poll() is not None]:
+                run = running.pop(process)
+                if process.returncode == 0:
+                    finished += 1
+                else:
+                    failed[run.path] = f"exit code {process.returncode}, log {run.log}"
+            progress.update(finished, len(running), len(failed))
+            if running:
+                time.sleep(POLL_S)
+    finally:  # interrupted: stop the trainings; they resume from their checkpoints next time
+        for process in running:
+            process.terminate()
+        for process in running:
+            process.wait()
+    return failed
+
+
+def _ray_trial(config: dict[str, Any]) -> dict[str, int]:
+    """One Ray Tune trial: train (or resume) one run directory with the ordinary training command.
+
+    The state is decided here, when the trial starts, so that a trial retried after its worker died resumes
+    from the run's last checkpoint. A training that exits with an error is reported, not retried (it would fail
+    again); one killed by a signal raises, so that Tune retries it."""
+    from baselines.rundir import RunConfig
+
+    trial = config["trial"]
+    path = Path(trial["path"])
+    wanted = RunConfig.from_json(trial["config"])
+    run = Run(path, wanted, *run_state(path, wanted))
+    if run.state == "done":
+        return {"returncode": 0}
+    if run.state == "conflict":
+        return {"returncode": 2}
+    process = start_training(run, trial["device"], trial["threads"])
+    try:
+        returncode = process.wait()
+    finally:
+        if process.poll() is None:  # the trial was cancelled
+            process.kill()
+    if returncode < 0:
+        raise RuntimeError(f"the training of {path} was killed by signal {-returncode}; log {run.log}")
+    return {"returncode": returncode}
+
+
+def import_ray() -> tuple[Any, Any]:
+    """``(ray, ray.tune)``; :class:`UserError` saying how to install them if they are missing."""
+    try:
+        import ray
+        from ray import tune
+    except ImportError:
+        raise UserError('the ray executor needs Ray Tune: pip install -e ".[ray]"') from None
+    return ray, tune
+
+
+def run_ray(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: Progress) -> dict[Path, str]:
+    """Train ``todo`` as Ray Tune trials, one per run with ``--cpus-per-trial`` CPUs and ``--gpus-per-trial``
+    GPUs; ``{path: problem}`` of the failed runs."""
+    ray, tune = import_ray()
+    threads = max(1, math.floor(args.cpus_per_trial))
+    trials = [
+        {"path": str(run.path), "config": run.config.to_json(), "device": args.device, "threads": threads}
+        for run in todo
+    ]
+    ray.init(address=args.address, num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False)
+    tuner = tune.Tuner(
+        tune.with_resources(_ray_trial, {"cpu": args.cpus_per_trial, "gpu": args.gpus_per_trial}),
+        param_space={"trial": tune.grid_search(trials)},
+        tune_config=tune.TuneConfig(max_concurrent_trials=args.jobs, trial_dirname_creator=_trial_name),
+        run_config=tune.RunConfig(
+            name=f"sweep-{time.strftime('%Y%m%d-%H%M%S')}",
+            storage_path=str(
+                (out / ".ray_tune").absolute()
+            ),  # Tune's own records; the run directories are the output
+            failure_config=tune.FailureConfig(max_failures=args.max_failures),
+            verbose=0,
+        ),
+    )
+    stop = threading.Event()
+    threading.Thread(target=_watch, args=(progress, stop), daemon=True).start()
+    try:
+        results = tuner.fit()
+    finally:
+        stop.set()
+        ray.shutdown()
+    failed = {}
+    for result in results:
+        path = Path(result.config["trial"]["path"])
+        log = path.with_name(path.name + ".log")
+        if result.error is not None:
+            failed[path] = f"{str(result.error).strip().splitlines()[-1]}; log {log}"
+        elif result.metrics.get("returncode") != 0:
+            failed[path] = f"exit code {result.metrics.get('returncode')}, log {log}"
+    return failed
+
+
+def _trial_name(trial: Any) -> str:
+    """Tune's directory name of a trial: its run's path below the sweep's root."""
+    config = trial.config["trial"]["config"]
+    return f"{config['env_id']}_{config['strategy']}_d{config['distance_threshold']:g}_seed{config['seed']}"
+
+
+def _watch(progress: Progress, stop: threading.Event, started: float | None = None) -> None:
+    """Progress lines while Tune runs: a run is finished once complete on disk, and running once its log was
+    written during this sweep (Tune reports a trial only when it ends)."""
+    started = time.time() if started is None else started
+    while not stop.wait(POLL_S):
+        finished = running = 0
+        for run in progress.todo:
+            if run_state(run.path, run.config)[0] == "done":
+                finished += 1
+            elif run.log.exists() and run.log.stat().st_mtime >= started:
+                running += 1
+        progress.update(finished, running, 0)
+
+
+# --- the command ------------------------------------------------------------------------------------------------
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``sweep`` flags to ``parser``."""
+    grid = parser.add_argument_group("grid (flags override the --grid file's keys)")
+    grid.add_argument(
+        "--grid", metavar="FILE", help="JSON file with the grid's keys, e.g. leaderboard/grids/*.json"
+    )
+    grid.add_argument("--envs", help="comma-separated task ids")
+    grid.add_argument("--strategies", help="comma-separated HER strategies")
+    grid.add_argument("--seeds", help="seeds: a range 0-9 or a list 0,3,5")
+    grid.add_argument("--thresholds", help="comma-separated success distance thresholds in m")
+    grid.add_argument("--preset", help=f"hyperparameter preset (default {train.DEFAULTS['preset']})")
+    grid.add_argument("--timesteps", type=positive_int, help="env steps of each run")
+    grid.add_argument("--eval-freq", type=positive_int, help="env steps between evaluations (default 1000)")
+    grid.add_argument("--eval-episodes", type=positive_int, help="episodes per evaluation (default 20)")
+    grid.add_argument("--n-envs", type=positive_int, help="parallel training envs per run (default 1)")
+    grid.add_argument(
+        "--rotation-threshold",
+        type=train.positive_float,
+        help="success rotation threshold in rad of the orientation tasks (default: each task's)",
+    )
+    grid.add_argument(
+        "--plugin", action="append", dest="plugins", metavar="MODULE_OR_FILE", help="strategy plugin (repeatable)"
+    )
+    parser.add_argument("--out", required=True, help="root directory of the run directories")
+    parser.add_argument(
+        "--dry-run", action="store_true", help="print the runs, their states and the cost; train none"
+    )
+    parser.add_argument("--device", default="auto", help="torch device of the trainings (default auto)")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local (default) or ray")
+    parser.add_argument(
+        "--jobs",
+        type=positive_int,
+        help="trainings at a time (default: one per CPU, with ray one per --cpus-per-trial CPUs of this machine)",
+    )
+    ray = parser.add_argument_group("ray executor")
+    ray.add_argument("--address", help="Ray cluster to connect to, e.g. auto (default: start a local instance)")
+    ray.add_argument("--cpus-per-trial", type=train.positive_float, default=1.0, help="CPUs per run (default 1)")
+    ray.add_argument(
+        "--gpus-per-trial", type=_non_negative, default=0.0, help="GPUs per run, fractions share one (default 0)"
+    )
+    ray.add_argument(
+        "--num-cpus", type=positive_int, help="CPUs of the local instance (default: all); not with --address"
+    )
+    ray.add_argument(
+        "--max-failures", type=int, default=3, help="retries of a trial whose worker died (default 3)"
+    )
+
+
+def _non_negative(text: str) -> float:
+    """argparse type: a non-negative finite number."""
+    value = float(text)
+    if not 0 <= value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text}")
+    return value
+
+
+def grid_values(args: argparse.Namespace) -> dict[str, Any]:
+    """The grid file's keys (if any) overridden by the flags that were given."""
+    values = load_grid_file(args.grid) if args.grid else {}
+    for key in GRID_KEYS:
+        if getattr(args, key) is not None:
+            values[key] = getattr(args, key)
+    return values
+
+
+def report(runs: Sequence[Run], failed: dict[Path, str]) -> int:
+    """Print the summary and the failed runs with their problems; the exit code (1 if any failed)."""
+    done = sum(run.state == "done" for run in runs)
+    print(
+        f"sweep: {len(runs)} runs: {done} already done, {len(runs) - done - len(failed)} trained now, "
+        f"{len(failed)} failed"
+    )
+    for path, problem in failed.items():
+        print(f"failed: {path}: {problem}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    grid = load_grid(grid_values(args))
+    if args.address and args.num_cpus:
+        raise UserError("--num-cpus sizes a local Ray instance; a cluster given by --address has its own")
+    if args.executor == "ray" and not args.dry_run:
+        import_ray()  # fail before training anything
+    out = Path(args.out)
+    runs = plan(grid, out)
+    if args.dry_run:
+        print_plan(runs, grid, _parallel(args))
+        return 0
+    failed = {run.path: run.problem for run in runs if run.state == "conflict"}
+    todo = [run for run in runs if run.state in ("new", "resume")]
+    progress = Progress(todo, sum(run.state == "done" for run in runs), len(failed))
+    progress.update(0, 0, 0)
+    if todo and args.executor == "ray":
+        failed.update(run_ray(todo, args, out, progress))
+    elif todo:
+        failed.update(run_local(todo, _parallel(args), args.device, progress))
+    return report(runs, failed)
+
+
+def _parallel(args: argparse.Namespace) -> int:
+    """Trainings at a time: ``--jobs``, else one per CPU (per ``--cpus-per-trial`` CPUs with Ray)."""
+    if args.jobs:
+        return args.jobs
+    if args.executor == "ray":
+        return max(1, math.floor((args.num_cpus or os.cpu_count() or 1) / args.cpus_per_trial))
+    return os.cpu_count() or 1
+
+
+#: The ``sweep`` command: ``args -> exit code``.
+run = functools.partial(run_command, _sweep)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m baselines.sweep", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
