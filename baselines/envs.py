@@ -8,6 +8,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from baselines.errors import UserError
+from panda_precision_bench.precision import validate_positive
 
 __all__ = ["make_goal_vec_env", "task_spec", "threshold_kwargs"]
 
@@ -27,16 +28,20 @@ def threshold_kwargs(env_id: str, distance_threshold: float, rotation_threshold:
     """Threshold keyword arguments for ``env_id``; :class:`UserError` for a rotation threshold on a task without
     orientation goal or a non-positive threshold."""
     spec = task_spec(env_id)
-    if distance_threshold <= 0:
-        raise UserError(f"the distance threshold must be positive, got {distance_threshold}")
-    kwargs = {"distance_threshold": distance_threshold}
+    kwargs = {"distance_threshold": _threshold("distance_threshold", distance_threshold)}
     if rotation_threshold is not None:
         if spec.rotation_threshold is None:
             raise UserError(f"{env_id} has no orientation goal, so it takes no rotation threshold")
-        if rotation_threshold <= 0:
-            raise UserError(f"the rotation threshold must be positive, got {rotation_threshold}")
-        kwargs["rotation_threshold"] = rotation_threshold
+        kwargs["rotation_threshold"] = _threshold("rotation_threshold", rotation_threshold)
     return kwargs
+
+
+def _threshold(name: str, value: object) -> float:
+    """:func:`panda_precision_bench.precision.validate_positive`, failing with a :class:`UserError`."""
+    try:
+        return validate_positive(name, value)
+    except ValueError as error:
+        raise UserError(str(error)) from None
 
 
 def make_goal_vec_env(

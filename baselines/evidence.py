@@ -37,6 +37,7 @@ from typing import Any
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, MAX_EVAL_ENVS
 from baselines.rundir import RunConfig, RunDir, atomic_write_json
+from panda_precision_bench.precision import positive_number_problem
 
 __all__ = [
     "SCHEMA",
@@ -140,8 +141,9 @@ def _check_config(config: Any, problems: list[str]) -> RunConfig | None:
             problems.append(f"config.{name}: must be positive, got {config[name]}")
     for name in ("distance_threshold", "rotation_threshold"):
         value = config.get(name)
-        if value is not None and not (math.isfinite(value) and value > 0):
-            problems.append(f"config.{name}: must be a positive number, got {value}")
+        problem = None if value is None else positive_number_problem(value)
+        if problem is not None:
+            problems.append(f"config.{name}: {problem}")
     try:
         spec = task_spec(config["env_id"])
     except UserError as error:

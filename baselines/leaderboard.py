@@ -27,7 +27,6 @@ import csv
 import hashlib
 import io
 import json
-import math
 import subprocess
 import sys
 from collections import defaultdict
@@ -43,6 +42,7 @@ from baselines.errors import UserError, run_command
 from baselines.evidence import Entry, check_evidence, entry_key, evidence_from_run, read_entries, write_entry
 from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
 from baselines.rundir import RunConfig, RunDir, atomic_write_text
+from panda_precision_bench.precision import positive_number_problem
 
 __all__ = ["COLUMNS", "main", "render_outputs", "rows_from_entries", "verify"]
 
@@ -448,9 +448,10 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
         if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
             raise UserError(f"spec {path}: {name} must be a positive integer, got {value!r}")
     for name in ("distance_threshold", "rotation_threshold"):
-        value = spec.get(name, 1.0)
-        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise UserError(f"spec {path}: {name} must be a positive number, got {value!r}")
+        value = spec.get(name)
+        problem = None if value is None and name == "rotation_threshold" else positive_number_problem(value)
+        if problem is not None:
+            raise UserError(f"spec {path}: {name} {problem}")
     task_spec(spec["env_id"])
     if spec["preset"] not in PRESETS:
         raise UserError(f"spec {path}: unknown preset {spec['preset']!r}; known: {', '.join(PRESETS)}")
@@ -602,7 +603,16 @@ def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float |
 
 # -- reproducing specs ---------------------------------------------------------------------------------------
 def _train_command(spec: dict[str, Any], seed: int, run_dir: Path, resume: bool, device: str) -> list[str]:
-    command = [sys.executable, "-m", "baselines.train", "--out", str(run_dir), "--no-progress", "--device", device]
+    command = [
+        sys.executable,
+        "-m",
+        "baselines.commands.train",
+        "--out",
+        str(run_dir),
+        "--no-progress",
+        "--device",
+        device,
+    ]
     if resume:
         return [*command, "--resume"]
     config = _spec_config(spec, seed)
@@ -714,7 +724,7 @@ def _command(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from panda_precision_bench.cli import positive_int
+    from panda_precision_bench.arguments import positive_int
 
     parser = argparse.ArgumentParser(prog="python -m baselines.leaderboard", description=__doc__.splitlines()[0])
     parser.add_argument("--dir", default="leaderboard", help="leaderboard directory (default ./leaderboard)")

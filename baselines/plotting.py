@@ -23,6 +23,29 @@ def _thresholds(distance: float, rotation: float | None) -> str:
     return f"{distance:g} m" + ("" if rotation is None else f", {rotation:g} rad")
 
 
+def _draw_curves(axis, lines: dict[str, Sequence[LearningCurve]], title: str, ylabel: str) -> None:
+    """On ``axis``, per label the seed mean of its learning curves with a one-(population)-std band."""
+    for label, curves in lines.items():
+        mean, std = mean_std_curve(list(curves))
+        line = axis.plot(mean.timesteps, mean.success, label=label)[0]
+        axis.fill_between(
+            mean.timesteps, mean.success - std, mean.success + std, color=line.get_color(), alpha=0.2
+        )
+    axis.set_title(title, fontsize="medium")
+    axis.set_xlabel("env steps")
+    axis.set_ylabel(f"{ylabel} (mean ± 1 std over seeds)")
+    axis.set_ylim(-0.02, 1.02)
+    axis.grid(alpha=0.3)
+    axis.legend(loc="lower right", fontsize="small")
+
+
+def _save(figure, out: Path) -> None:
+    figure.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=120)
+    plt.close(figure)
+
+
 def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "success_rate") -> None:
     """One panel per (env, thresholds); in each, one line per (strategy, preset): the mean ``metric`` over the
     runs' seeds against env steps, with a band of one (population) standard deviation."""
@@ -32,48 +55,23 @@ def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "succe
         panel = (config.env_id, config.distance_threshold, config.rotation_threshold)
         panels[panel][(config.strategy, config.preset)].append(run)
     figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), squeeze=False)
-    for axis, ((env_id, distance, rotation), lines) in zip(axes[0], sorted(panels.items()), strict=True):
-        for (strategy, preset), members in sorted(lines.items()):
-            mean, std = mean_std_curve([run.learning_curve(metric) for run in members])
-            line = axis.plot(mean.timesteps, mean.success, label=f"{strategy} [{preset}] ({len(members)} seeds)")[
-                0
-            ]
-            axis.fill_between(
-                mean.timesteps, mean.success - std, mean.success + std, color=line.get_color(), alpha=0.2
-            )
-        presets = sorted({preset for _, preset in lines})
-        axis.set_title(f"{env_id} at {_thresholds(distance, rotation)} [preset {', '.join(presets)}]")
-        axis.set_xlabel("env steps")
-        axis.set_ylabel(metric.replace("_", " ") + " (mean ± 1 std over seeds)")
-        axis.set_ylim(-0.02, 1.02)
-        axis.grid(alpha=0.3)
-        axis.legend(loc="lower right", fontsize="small")
-    figure.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=120)
-    plt.close(figure)
+    for axis, ((env_id, distance, rotation), groups) in zip(axes[0], sorted(panels.items()), strict=True):
+        lines = {
+            f"{strategy} [{preset}] ({len(members)} seeds)": [run.learning_curve(metric) for run in members]
+            for (strategy, preset), members in sorted(groups.items())
+        }
+        presets = ", ".join(sorted({preset for _, preset in groups}))
+        title = f"{env_id} at {_thresholds(distance, rotation)} [preset {presets}]"
+        _draw_curves(axis, lines, title, metric.replace("_", " "))
+    _save(figure, out)
 
 
 def plot_curve_panel(lines: dict[str, Sequence[LearningCurve]], title: str, out: Path) -> None:
     """One panel: per label, the seed mean of its learning curves with a band of one (population) standard
     deviation."""
     figure, axis = plt.subplots(figsize=(6, 4.2))
-    for label, curves in lines.items():
-        mean, std = mean_std_curve(list(curves))
-        line = axis.plot(mean.timesteps, mean.success, label=label)[0]
-        axis.fill_between(
-            mean.timesteps, mean.success - std, mean.success + std, color=line.get_color(), alpha=0.2
-        )
-    axis.set_title(title, fontsize="medium")
-    axis.set_xlabel("env steps")
-    axis.set_ylabel("success rate (mean ± 1 std over seeds)")
-    axis.set_ylim(-0.02, 1.02)
-    axis.grid(alpha=0.3)
-    axis.legend(loc="lower right", fontsize="small")
-    figure.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=120)
-    plt.close(figure)
+    _draw_curves(axis, lines, title, "success rate")
+    _save(figure, out)
 
 
 def plot_precision_curve(curve: Sequence[tuple[float, EvalResult]], title: str, out: Path) -> None:
@@ -92,6 +90,4 @@ def plot_precision_curve(curve: Sequence[tuple[float, EvalResult]], title: str, 
     axis.set_title(title, fontsize="medium")
     axis.grid(alpha=0.3, which="both")
     axis.legend(loc="lower left", fontsize="small")
-    figure.tight_layout()
-    figure.savefig(out, dpi=120)
-    plt.close(figure)
+    _save(figure, out)

@@ -1,8 +1,8 @@
 """``ppb sweep`` / ``python -m baselines.sweep``: train a grid of runs (envs x strategies x thresholds x seeds).
 
 Every run is an ordinary run directory ``OUT/<env>/<strategy>/d<threshold>/seed<seed>``, trained by
-``python -m baselines.train`` with its output in ``<run dir>.log``. Running the same command again skips the
-finished runs and resumes the interrupted ones from their last checkpoint.
+``python -m baselines.commands.train`` (``ppb train``) with its output in ``<run dir>.log``. Running the same
+command again skips the finished runs and resumes the interrupted ones from their last checkpoint.
 
 Example::
 
@@ -32,11 +32,14 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
-from baselines import train
+from baselines.commands import add_command, train
 from baselines.errors import UserError, run_command
-from panda_precision_bench.cli import positive_int
+from panda_precision_bench.arguments import positive_float, positive_int
+from panda_precision_bench.precision import validate_thresholds
 
-__all__ = ["Grid", "Run", "add_arguments", "load_grid", "main", "parse_seeds", "plan", "run"]
+__all__ = ["HELP", "Grid", "Run", "add_arguments", "load_grid", "main", "parse_seeds", "plan", "register", "run"]
+
+HELP = "train a grid of runs (envs x strategies x thresholds x seeds), resumable, local or Ray"
 
 #: Env steps per second of one training on one CPU thread, per preset (after ``learning_starts``), on the
 #: 2-core development machine. ``small``: ``benchmarks/train_throughput.py --presets small --steps 500
@@ -105,7 +108,7 @@ class Run:
         return f"{c.env_id}/{c.strategy}/d{c.distance_threshold:g}/seed{c.seed}"
 
     def train_args(self) -> list[str]:
-        """``baselines.train`` flags for this run (new or resumed), without device and thread settings."""
+        """``baselines.commands.train`` flags for this run (new or resumed), without device and thread settings."""
         c = self.config
         if self.state == "resume":
             return ["--out", str(self.path), "--resume", "--timesteps", str(c.timesteps)]
@@ -167,15 +170,15 @@ def _names(key: str, value: str | Sequence[str]) -> tuple[str, ...]:
 
 
 def _positive_numbers(key: str, value: str | Sequence[float]) -> tuple[float, ...]:
-    """A comma-separated string or a list of distinct positive finite numbers."""
-    items = value.split(",") if isinstance(value, str) else value
+    """A comma-separated string or a list of distinct positive finite numbers (checked as every threshold is:
+    :func:`panda_precision_bench.precision.validate_thresholds`)."""
     try:
-        numbers = [float(item) for item in items]
-    except (TypeError, ValueError):
-        raise UserError(f"bad {key} {value!r}: give positive numbers, comma-separated") from None
-    if not numbers or not all(0 < n < math.inf for n in numbers) or len(set(numbers)) != len(numbers):
-        raise UserError(f"bad {key} {value!r}: give distinct positive numbers, comma-separated")
-    return tuple(numbers)
+        items = [float(item) for item in value.split(",")] if isinstance(value, str) else list(value)
+        return validate_thresholds(key, items, distinct=True)
+    except (TypeError, ValueError) as error:
+        raise UserError(
+            f"bad {key} {value!r}: give distinct positive numbers, comma-separated ({error})"
+        ) from None
 
 
 def _positive_int(key: str, value: Any) -> int:
@@ -203,7 +206,7 @@ def load_grid_file(path: str) -> dict[str, Any]:
 
 
 def _absolute(plugin: str) -> str:
-    """Plugin files as absolute paths, as ``baselines.train`` records them (so that configs compare equal)."""
+    """Plugin files as absolute paths, as ``ppb train`` records them (so that configs compare equal)."""
     return str(Path(plugin).resolve()) if plugin.endswith(".py") else plugin
 
 
@@ -255,7 +258,7 @@ def load_grid(values: dict[str, Any]) -> Grid:
 
 
 def run_config(grid: Grid, env_id: str, strategy: str, threshold: float, seed: int) -> Any:
-    """The RunConfig that ``baselines.train`` records for this point of the grid: the task's rotation threshold
+    """The RunConfig that ``ppb train`` records for this point of the grid: the task's rotation threshold
     unless the grid sets one (orientation tasks only), eval_freq rounded up to whole episodes of all envs."""
     from baselines.rundir import RunConfig
     from panda_precision_bench.registry import TASKS
@@ -383,9 +386,9 @@ def _die_with_parent() -> Callable[[], None] | None:
 
 
 def start_training(run: Run, device: str, threads: int) -> subprocess.Popen:
-    """Start ``python -m baselines.train`` for ``run`` with ``threads`` CPU threads, appending its stdout and
-    stderr to ``run.log``."""
-    command = [sys.executable, "-m", "baselines.train", *run.train_args()]
+    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads, appending its stdout
+    and stderr to ``run.log``."""
+    command = [sys.executable, "-m", "baselines.commands.train", *run.train_args()]
     command += ["--device", device, "--torch-threads", str(threads), "--no-progress"]
     run.log.parent.mkdir(parents=True, exist_ok=True)
     with open(run.log, "a", encoding="utf-8") as log:
@@ -574,7 +577,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     grid.add_argument("--n-envs", type=positive_int, help="parallel training envs per run (default 1)")
     grid.add_argument(
         "--rotation-threshold",
-        type=train.positive_float,
+        type=positive_float,
         help="success rotation threshold in rad of the orientation tasks (default: each task's)",
     )
     grid.add_argument(
@@ -593,7 +596,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     ray = parser.add_argument_group("ray executor")
     ray.add_argument("--address", help="Ray cluster to connect to, e.g. auto (default: start a local instance)")
-    ray.add_argument("--cpus-per-trial", type=train.positive_float, default=1.0, help="CPUs per run (default 1)")
+    ray.add_argument("--cpus-per-trial", type=positive_float, default=1.0, help="CPUs per run (default 1)")
     ray.add_argument(
         "--gpus-per-trial", type=_non_negative, default=0.0, help="GPUs per run, fractions share one (default 0)"
     )
@@ -667,6 +670,11 @@ def _parallel(args: argparse.Namespace) -> int:
 
 #: The ``sweep`` command: ``args -> exit code``.
 run = functools.partial(run_command, _sweep)
+
+
+def register(subparsers: argparse._SubParsersAction, name: str = "sweep") -> None:
+    """Add this command to ``ppb`` (the ``panda_precision_bench.commands`` entry point ``sweep``)."""
+    add_command(subparsers, name, sys.modules[__name__])
 
 
 def main(argv: Sequence[str] | None = None) -> int:

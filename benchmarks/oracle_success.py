@@ -21,12 +21,12 @@ from tqdm import tqdm
 import panda_precision_bench  # noqa: F401  (registers the environments)
 from panda_precision_bench import PRECISION_PRESETS
 from panda_precision_bench.registry import TASKS
-from panda_precision_bench.scripted import ORACLES, run_episode, scripted_policy
+from panda_precision_bench.scripted import run_episode, scripted_policy
 
 
 def oracle_env_ids() -> list[str]:
     """Registered environments whose task has an oracle, in registry order."""
-    return [env_id for env_id, spec in TASKS.items() if spec.task_class in ORACLES]
+    return [env_id for env_id, spec in TASKS.items() if spec.oracle is not None]
 
 
 def success_rates(

@@ -23,7 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
-from panda_precision_bench.cli import positive_int
+from panda_precision_bench.arguments import positive_int
 from panda_precision_bench.registry import TASKS
 
 MEMORY_GROWTH_LIMIT_MB = 50.0

@@ -1,4 +1,10 @@
-"""The ``ppb`` command: list the environments, run demo episodes, and (from ``baselines``) train and evaluate."""
+"""The ``ppb`` command: list the environments, run demo episodes, and (from ``baselines``) train and evaluate.
+
+Commands beyond ``envs`` and ``demo`` come from other installed packages, through the entry points of the group
+``panda_precision_bench.commands``: the entry point's name is the command's name, and it refers to a function
+``register(subparsers, name)`` that adds the command to ``ppb``'s subparsers, with ``func(args) -> exit code``
+as its parser default. This package never imports them itself.
+"""
 
 from __future__ import annotations
 
@@ -6,11 +12,13 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from importlib.metadata import EntryPoint, entry_points
 
 import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
+from panda_precision_bench.arguments import positive_int
 from panda_precision_bench.precision import PRECISION_PRESETS
 from panda_precision_bench.registry import TASKS, get_spec, table_rows
 
@@ -113,7 +121,9 @@ def _command_demo(args: argparse.Namespace) -> int:
     results = []
     for episode in tqdm(range(args.episodes), desc=f"{args.env} ({args.policy})", unit="episode"):
         if args.video:
-            results.append(_recorded_episode(env, policy, args.seed + episode, frames))
+            results.append(
+                run_episode(env, policy, seed=args.seed + episode, after_step=lambda: frames.append(env.render()))
+            )
         else:
             results.append(run_episode(env, policy, seed=args.seed + episode))
     env.close()
@@ -134,20 +144,8 @@ def _command_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _recorded_episode(env, policy, seed: int, frames: list[np.ndarray]) -> dict[str, object]:
-    observation, info = env.reset(seed=seed)
-    frames.append(env.render())
-    ever = info["is_success"]
-    while True:
-        observation, _, terminated, truncated, info = env.step(policy(observation))
-        frames.append(env.render())
-        ever = ever or info["is_success"]
-        if terminated or truncated:
-            return {"success_any": ever, "success_final": info["is_success"]}
-
-
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ppb", description=__doc__)
+    parser = argparse.ArgumentParser(prog="ppb", description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     envs = commands.add_parser("envs", help="print the table of registered environments")
@@ -169,24 +167,39 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--render", action="store_true", help="show the episodes in the MuJoCo viewer")
     demo.set_defaults(func=_command_demo)
 
-    try:
-        from baselines.cli import add_commands
-    except ImportError as error:  # the baselines need torch and SB3, which a minimal install may lack
-        missing = str(error)
-        for name in ("train", "eval"):
-            stub = commands.add_parser(name, help=f"unavailable: {missing}")
-            stub.set_defaults(func=lambda _args, message=missing: _fail(f"baselines unavailable: {message}"))
-    else:
-        add_commands(commands)
+    add_plugin_commands(commands)
     return parser
 
 
-def positive_int(text: str) -> int:
-    """argparse type: a positive integer."""
-    value = int(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
-    return value
+#: The entry-point group of the commands that other packages add to ``ppb`` (``baselines``: train, eval, ...).
+COMMANDS_GROUP = "panda_precision_bench.commands"
+
+
+def add_plugin_commands(commands: argparse._SubParsersAction, plugins: Sequence[EntryPoint] | None = None) -> None:
+    """Add the commands of the ``panda_precision_bench.commands`` entry points (or of ``plugins``), by name.
+
+    A command whose package cannot be imported (the baselines need torch and SB3, which a minimal install may
+    lack) is still listed; running it is a one-line error saying why it is unavailable.
+    """
+    if plugins is None:
+        plugins = entry_points(group=COMMANDS_GROUP)
+    for plugin in plugins:  # in the order of the packages' metadata
+        if plugin.name in commands.choices:  # a plugin cannot replace envs, demo or an earlier plugin
+            continue
+        try:
+            register = plugin.load()
+            register(commands, plugin.name)
+        except Exception as error:  # noqa: BLE001  (a broken plugin must not break the other commands)
+            if plugin.name not in commands.choices:
+                _add_unavailable(commands, plugin, f"{type(error).__name__}: {error}")
+
+
+def _add_unavailable(commands: argparse._SubParsersAction, plugin: EntryPoint, reason: str) -> None:
+    """A stand-in for a command that could not be loaded: it takes any arguments and reports ``reason``."""
+    message = f"ppb {plugin.name} is unavailable: cannot load {plugin.value} ({reason})"
+    stub = commands.add_parser(plugin.name, help=f"unavailable: {reason}", prefix_chars="\0", add_help=False)
+    stub.add_argument("args", nargs="*", help=argparse.SUPPRESS)  # any flags: the error says what is wrong
+    stub.set_defaults(func=lambda _args: _fail(message))
 
 
 def _fail(message: str) -> int:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -20,6 +19,7 @@ import numpy as np
 with contextlib.redirect_stderr(io.StringIO()):
     from gymnasium_robotics.core import GoalEnv
 
+from panda_precision_bench.arm import MAX_HAND_YAW, ArmLayout, PandaArm
 from panda_precision_bench.controllers import DEFAULT_WORKSPACE, EndEffectorController, Workspace
 from panda_precision_bench.precision import (
     PRECISION_PRESETS,
@@ -27,12 +27,12 @@ from panda_precision_bench.precision import (
     resolve_thresholds,
     validate_positive,
 )
-from panda_precision_bench.robot import HOME_ARM_QPOS, MAX_FINGER_OPENING, PandaRobot
-from panda_precision_bench.scene import build_scene
+from panda_precision_bench.robot import PandaRobot
+from panda_precision_bench.scene import PHYSICS_TIMESTEP, build_scene
 from panda_precision_bench.tasks.base import Task
 
-#: A parallel gripper is symmetric under a half turn, so hand yaw targets stay within a quarter turn.
-MAX_HAND_YAW = math.pi / 2
+__all__ = ["MAX_HAND_YAW", "OBSERVATION_BOUND", "PandaGoalEnv"]
+
 #: Bound of every observation entry (metres, m/s, rad/s); far beyond anything a stable simulation reaches,
 #: observations are clipped to it so that they always lie in the observation space.
 OBSERVATION_BOUND = 100.0
@@ -47,18 +47,13 @@ _INSTABILITY_WARNINGS = [
 ]
 
 
-def robot_observation_size(block_gripper: bool, ee_yaw_control: bool) -> int:
-    """TCP position and linear velocity, plus the finger opening and the hand yaw where they are controlled."""
-    return 6 + (0 if block_gripper else 1) + (1 if ee_yaw_control else 0)
-
-
-def action_size(block_gripper: bool, ee_yaw_control: bool) -> int:
-    """dx, dy, dz, then a finger dimension and a yaw dimension where they are controlled."""
-    return 3 + (0 if block_gripper else 1) + (1 if ee_yaw_control else 0)
-
-
 class PandaGoalEnv(GoalEnv):
     """A Franka Panda solving a goal-conditioned task on a table, under end-effector control.
+
+    The env composes the arm (:attr:`arm`, a :class:`~panda_precision_bench.arm.PandaArm`: action layout,
+    action to servo commands, the robot's share of the observation) and the task (:attr:`task`: scene,
+    objects, goals); it steps the physics, checks it for divergence and computes rewards. An observation is
+    the arm's entries followed by the task's.
 
     Args:
         task: a registered env id (``"PandaPush-v0"``) or a :class:`Task` subclass.
@@ -74,7 +69,7 @@ class PandaGoalEnv(GoalEnv):
             the control period, so a held full action moves the hand about 4.9 cm per 40 ms step (1.2 m/s).
         max_yaw_step: hand rotation, in radians, of a full yaw action.
         n_substeps: physics steps per control step (20 x 2 ms = 25 Hz control).
-        physics_timestep: MuJoCo timestep in seconds.
+        physics_timestep: MuJoCo timestep in seconds (default the scene's, ``assets/scene.xml``).
         terminate_on_success: end the episode at the first success. Off by default: HER relabels goals in
             hindsight and assumes every episode runs to its time limit (panda-gym terminates on success).
         workspace: box the TCP target is clipped to.
@@ -97,7 +92,7 @@ class PandaGoalEnv(GoalEnv):
         max_step_size: float = 0.05,
         max_yaw_step: float = 0.25,
         n_substeps: int = 20,
-        physics_timestep: float = 0.002,
+        physics_timestep: float = PHYSICS_TIMESTEP,
         terminate_on_success: bool = False,
         workspace: Workspace = DEFAULT_WORKSPACE,
         render_mode: str | None = None,
@@ -112,8 +107,8 @@ class PandaGoalEnv(GoalEnv):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         if not (isinstance(n_substeps, int) and n_substeps > 0):
             raise ValueError(f"n_substeps must be a positive integer, got {n_substeps!r}")
-        self.max_step_size = validate_positive("max_step_size", max_step_size)
-        self.max_yaw_step = validate_positive("max_yaw_step", max_yaw_step)
+        max_step_size = validate_positive("max_step_size", max_step_size)
+        max_yaw_step = validate_positive("max_yaw_step", max_yaw_step)
         physics_timestep = validate_positive("physics_timestep", physics_timestep)
 
         self.task = task_class()
@@ -122,8 +117,10 @@ class PandaGoalEnv(GoalEnv):
         thresholds = resolve_thresholds(default_precision, precision, distance_threshold, rotation_threshold)
         self.distance_threshold, self.rotation_threshold = thresholds.distance, thresholds.rotation
         self.reward_type = reward_type
-        self.block_gripper = task_class.block_gripper_default if block_gripper is None else bool(block_gripper)
-        self.ee_yaw_control = task_class.ee_yaw_control_default if ee_yaw_control is None else bool(ee_yaw_control)
+        layout = ArmLayout(
+            block_gripper=task_class.block_gripper_default if block_gripper is None else bool(block_gripper),
+            ee_yaw_control=task_class.ee_yaw_control_default if ee_yaw_control is None else bool(ee_yaw_control),
+        )
         self.n_substeps = n_substeps
         self.terminate_on_success = bool(terminate_on_success)
 
@@ -132,16 +129,12 @@ class PandaGoalEnv(GoalEnv):
         self.robot = PandaRobot(self.model, self.data)
         self.task.bind(self.model, self.data)
         self.controller = EndEffectorController(physics_timestep * n_substeps, workspace)
+        self.arm = PandaArm(self.robot, self.controller, layout, max_step_size, max_yaw_step)
 
-        self._finger_index = None if self.block_gripper else 3
-        self._yaw_index = None if not self.ee_yaw_control else 3 + (0 if self.block_gripper else 1)
-        n_action = action_size(self.block_gripper, self.ee_yaw_control)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.arm.action_size,), dtype=np.float32)
         self._observation: dict[str, np.ndarray] | None = None
         self._fingerprint: str | None = None
-        self._observation_size = robot_observation_size(self.block_gripper, self.ee_yaw_control) + len(
-            self.task.observation()
-        )
+        self._observation_size = self.arm.observation_size + len(self.task.observation())
         self._reset_physics(np.random.default_rng(0))
         sample = self._get_obs()
         goal_space = gym.spaces.Box(-OBSERVATION_BOUND, OBSERVATION_BOUND, (self.goal_layout.size,), np.float32)
@@ -159,6 +152,27 @@ class PandaGoalEnv(GoalEnv):
         self._renderer = None
         self._render_size = (width, height)
         self._camera = camera
+
+    # -- the arm's settings ----------------------------------------------------------------------------
+    @property
+    def block_gripper(self) -> bool:
+        """Whether the fingers are held closed (no finger action nor observation entry)."""
+        return self.arm.layout.block_gripper
+
+    @property
+    def ee_yaw_control(self) -> bool:
+        """Whether the hand yaw has an action dimension and an observation entry."""
+        return self.arm.layout.ee_yaw_control
+
+    @property
+    def max_step_size(self) -> float:
+        """TCP target displacement, in metres, of a full translation action."""
+        return self.arm.max_step_size
+
+    @property
+    def max_yaw_step(self) -> float:
+        """Hand rotation, in radians, of a full yaw action."""
+        return self.arm.max_yaw_step
 
     # -- thresholds ---------------------------------------------------------------------------------------
     def set_thresholds(
@@ -243,9 +257,7 @@ class PandaGoalEnv(GoalEnv):
     def _reset_physics(self, rng: np.random.Generator) -> None:
         self._physics_error = False
         mujoco.mj_resetData(self.model, self.data)
-        opening = 0.0 if self.block_gripper else MAX_FINGER_OPENING
-        self.robot.reset(HOME_ARM_QPOS, opening)
-        self.controller.reset(HOME_ARM_QPOS)
+        self.arm.reset()
         self.task.reset_objects(rng)
         mujoco.mj_forward(self.model, self.data)
         achieved = self.task.achieved_goal()
@@ -262,20 +274,7 @@ class PandaGoalEnv(GoalEnv):
     def step(self, action: np.ndarray):
         if self._physics_error:
             raise RuntimeError("the simulation diverged in the last step (info['physics_error']); call reset()")
-        action = self._check_action(action)
-        robot = self.robot
-        target_position = robot.tcp_position + action[:3] * self.max_step_size
-        # Scalars are clipped with min/max: np.clip's dispatch costs 3 us, a percent of a step.
-        target_yaw = 0.0
-        if self._yaw_index is not None:
-            yaw = robot.tcp_yaw + float(action[self._yaw_index]) * self.max_yaw_step
-            target_yaw = min(max(yaw, -MAX_HAND_YAW), MAX_HAND_YAW)
-        opening = 0.0
-        if self._finger_index is not None:
-            opening = robot.finger_opening + float(action[self._finger_index]) * MAX_FINGER_OPENING
-            opening = min(max(opening, 0.0), MAX_FINGER_OPENING)
-        arm_velocity = self.controller.compute(target_position, target_yaw, robot.arm_qpos)
-        robot.track(robot.arm_qpos, arm_velocity, opening)
+        self.arm.apply(self._check_action(action))
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
 
         if self._physics_failed():
@@ -304,18 +303,10 @@ class PandaGoalEnv(GoalEnv):
         return np.clip(action, -1.0, 1.0)
 
     def _get_obs(self) -> dict[str, np.ndarray]:
-        robot = self.robot
         observation = np.empty(self._observation_size, dtype=np.float32)
-        observation[0:3] = robot.tcp_position
-        observation[3:6] = robot.tcp_linear_velocity
-        index = 6
-        if not self.block_gripper:
-            observation[index] = robot.finger_opening
-            index += 1
-        if self.ee_yaw_control:
-            observation[index] = robot.tcp_yaw
-            index += 1
-        observation[index:] = self.task.observation()
+        robot_size = self.arm.observation_size
+        self.arm.observe(observation[:robot_size])
+        observation[robot_size:] = self.task.observation()
         np.minimum(observation, OBSERVATION_BOUND, out=observation)
         np.maximum(observation, -OBSERVATION_BOUND, out=observation)
         self._observation = {

@@ -32,6 +32,11 @@ def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(np.sqrt(np.square(relative_xyz).sum(axis=-1)), relative_w)
 
 
+def wrap_angle(angle: float) -> float:
+    """``angle`` (radians) wrapped into [-pi, pi)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
 def canonical_quaternion(quaternion: np.ndarray) -> np.ndarray:
     """The same unit quaternion with ``w >= 0``, so that each rotation is observed with one sign."""
     quaternion = np.asarray(quaternion, dtype=float)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 
@@ -23,14 +24,39 @@ PRECISION_PRESETS: dict[str, Precision] = {
 }
 
 
+#: The distance thresholds of a precision curve (``ppb eval``'s default): every preset's, loosest first.
+PRESET_DISTANCES: tuple[float, ...] = tuple(preset.distance for preset in PRECISION_PRESETS.values())
+
+
+def positive_number_problem(value: object) -> str | None:
+    """What keeps ``value`` from being a threshold (a positive finite number, not a bool), as the end of a
+    sentence ("must be ..."), or ``None`` if it is one. Every threshold check calls this, through
+    :func:`validate_positive` or a wrapper that adds its own context and error type."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f"must be a positive number, got {value!r}"
+    if not math.isfinite(value) or value <= 0:
+        return f"must be positive and finite, got {float(value)!r}"
+    return None
+
+
 def validate_positive(name: str, value: object) -> float:
     """``value`` as a float if it is a positive finite number, else a ``ValueError`` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return value
+    problem = positive_number_problem(value)
+    if problem is not None:
+        raise ValueError(f"{name} {problem}")
+    return float(value)
+
+
+def validate_thresholds(name: str, values: Iterable[object], *, distinct: bool = False) -> tuple[float, ...]:
+    """A non-empty list of thresholds (each as :func:`validate_positive` checks it; ``distinct``: no repeats),
+    else a ``ValueError`` naming ``name``."""
+    values = list(values)
+    if not values:
+        raise ValueError(f"{name} must list at least one threshold")
+    thresholds = tuple(validate_positive(f"{name}[{index}]", value) for index, value in enumerate(values))
+    if distinct and len(set(thresholds)) != len(thresholds):
+        raise ValueError(f"{name} must not repeat a threshold, got {values}")
+    return thresholds
 
 
 def resolve_thresholds(

@@ -1,17 +1,28 @@
 """The task table: every environment id with its task, dimensions, default thresholds and episode length.
 
 This table is the one source of these facts: registration with gymnasium, ``ppb envs``, the tests and the
-README table are all generated from it.
+README table are all generated from it. Each entry also names the task's scripted oracle
+(:mod:`panda_precision_bench.scripted`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 
-from panda_precision_bench.env import action_size, robot_observation_size
+from panda_precision_bench.arm import ArmLayout
 from panda_precision_bench.precision import PRECISION_PRESETS, Precision
+from panda_precision_bench.scripted.flip import FlipOracle
+from panda_precision_bench.scripted.pick import PickAndPlaceOracle, PickAndPlaceRotateOracle
+from panda_precision_bench.scripted.push import PushOracle
+from panda_precision_bench.scripted.push_and_balance import PushAndBalanceOracle
+from panda_precision_bench.scripted.push_and_rotate import PushAndRotateOracle
+from panda_precision_bench.scripted.reach import ReachOracle
+from panda_precision_bench.scripted.slide import SlideOracle
+from panda_precision_bench.scripted.stack import StackOracle
 from panda_precision_bench.tasks import (
     FlipTask,
     PickAndPlaceRotateTask,
@@ -26,12 +37,17 @@ from panda_precision_bench.tasks import (
 )
 from panda_precision_bench.tasks.objects import OBJECT_STATE_SIZE
 
+if TYPE_CHECKING:
+    from panda_precision_bench.env import PandaGoalEnv
+    from panda_precision_bench.scripted.common import Policy
+
 ENTRY_POINT = "panda_precision_bench.env:PandaGoalEnv"
 
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """One registered environment. Dimensions are those of the task's default gripper and yaw settings."""
+    """One registered environment. Dimensions are those of the task's default gripper and yaw settings.
+    ``oracle`` builds the task's scripted policy from an unwrapped env (``None``: the task has none)."""
 
     env_id: str
     task_class: type[Task]
@@ -39,6 +55,7 @@ class TaskSpec:
     n_objects: int
     description: str
     default_precision: Precision = PRECISION_PRESETS["standard"]
+    oracle: Callable[[PandaGoalEnv], Policy] | None = None
 
     @property
     def goal_dim(self) -> int:
@@ -57,36 +74,61 @@ class TaskSpec:
         return self.default_precision.rotation if self.has_orientation else None
 
     @property
+    def arm_layout(self) -> ArmLayout:
+        """The action and robot-observation layout of the task's default gripper and yaw settings."""
+        return ArmLayout(self.task_class.block_gripper_default, self.task_class.ee_yaw_control_default)
+
+    @property
     def action_dim(self) -> int:
-        return action_size(self.task_class.block_gripper_default, self.task_class.ee_yaw_control_default)
+        return self.arm_layout.action_size
 
     @property
     def obs_dim(self) -> int:
-        robot = robot_observation_size(
-            self.task_class.block_gripper_default, self.task_class.ee_yaw_control_default
-        )
-        return robot + self.n_objects * OBJECT_STATE_SIZE
+        return self.arm_layout.observation_size + self.n_objects * OBJECT_STATE_SIZE
 
 
 TASKS: dict[str, TaskSpec] = {
     spec.env_id: spec
     for spec in (
-        TaskSpec("PandaReach-v0", ReachTask, 50, 0, "move the TCP to a point above the table (sanity task)"),
-        TaskSpec("PandaPush-v0", PushTask, 50, 1, "push a 4 cm cube to a goal on the table, gripper closed"),
+        TaskSpec(
+            "PandaReach-v0",
+            ReachTask,
+            50,
+            0,
+            "move the TCP to a point above the table (sanity task)",
+            oracle=ReachOracle,
+        ),
+        TaskSpec(
+            "PandaPush-v0",
+            PushTask,
+            50,
+            1,
+            "push a 4 cm cube to a goal on the table, gripper closed",
+            oracle=PushOracle,
+        ),
         TaskSpec(
             "PandaPickAndPlace-v0",
             PickAndPlaceTask,
             50,
             1,
             "grasp a 4 cm cube, bring it to a goal on the table or in the air",
+            oracle=PickAndPlaceOracle,
         ),
-        TaskSpec("PandaStack-v0", StackTask, 100, 2, "stack a green cube on a red one at a spot on the table"),
+        TaskSpec(
+            "PandaStack-v0",
+            StackTask,
+            100,
+            2,
+            "stack a green cube on a red one at a spot on the table",
+            oracle=StackOracle,
+        ),
         TaskSpec(
             "PandaPickAndPlaceRotate-v0",
             PickAndPlaceRotateTask,
             50,
             1,
             "pick and place a cube at a goal position and yaw, hand yaw controlled",
+            oracle=PickAndPlaceRotateOracle,
         ),
         # 100 steps: the oracle strikes by step 25 and the puck glides for up to 2 s (50 steps); its first
         # success (5 cm) comes at step 60 (median), 67 (90th percentile).
@@ -96,6 +138,7 @@ TASKS: dict[str, TaskSpec] = {
             100,
             1,
             "strike a puck over a slippery table to rest at a goal beyond reach, gripper closed",
+            oracle=SlideOracle,
         ),
         # 250 steps: the pads' flat edge aligns the pushed face with itself, so a push turns the cube only about
         # 3-7 rad per metre; the oracle's first success (5 cm) comes at step 50 (median), 116 (90th percentile),
@@ -106,6 +149,7 @@ TASKS: dict[str, TaskSpec] = {
             250,
             1,
             "push a 4 cm cube to a goal position and yaw on the table, gripper closed",
+            oracle=PushAndRotateOracle,
         ),
         # 100 steps: the oracle reaches the goal at step 48 (median), 87 (90th percentile), then holds it there.
         TaskSpec(
@@ -114,6 +158,7 @@ TASKS: dict[str, TaskSpec] = {
             100,
             1,
             "push a 4 cm cube up a 45 degree slope to a goal on it and hold it there, gripper closed",
+            oracle=PushAndBalanceOracle,
         ),
         # 300 steps: up to two tips, then PushAndRotate's pushing; the oracle's first success (5 cm) comes at
         # step 73 (median), 155 (90th percentile), 252 at most.
@@ -123,9 +168,15 @@ TASKS: dict[str, TaskSpec] = {
             300,
             1,
             "tip a cube with coloured faces over to a goal face up, position and yaw",
+            oracle=FlipOracle,
         ),
     )
 }
+
+
+def spec_of_task(task_class: type[Task]) -> TaskSpec | None:
+    """The registered spec whose task is exactly ``task_class`` (subclasses do not count), or ``None``."""
+    return next((spec for spec in TASKS.values() if spec.task_class is task_class), None)
 
 
 def get_spec(env_id: str) -> TaskSpec:

@@ -253,6 +253,11 @@ class PandaRobot:
         return float(self.data.qpos[self.finger_qpos_adr].sum())
 
     @property
+    def finger_velocities(self) -> np.ndarray:
+        """Velocities of the two finger joints, in m/s (shape (2,))."""
+        return self.data.qvel[self.finger_dof_adr]
+
+    @property
     def tcp_position(self) -> np.ndarray:
         return self.data.site_xpos[self.tcp_site]
 

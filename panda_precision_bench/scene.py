@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+
 import mujoco
 
 from panda_precision_bench.assets import SCENE_XML
@@ -13,9 +15,11 @@ from panda_precision_bench.tasks.base import Task
 #: table, and every robot contact with the floor under the table, are excluded: MuJoCo would otherwise test
 #: those mesh pairs at every substep, about 40 us of the 290 us an env step of physics takes.
 ROBOT_BODIES_ABOVE_THE_TABLE = ("panda_link1", "panda_link2", "panda_link3")
+#: The physics timestep in seconds, as the scene file states it (2 ms): the default of every scene built here.
+PHYSICS_TIMESTEP = float(ET.parse(SCENE_XML).getroot().find("option").get("timestep"))
 
 
-def build_scene_spec(task: Task, physics_timestep: float) -> mujoco.MjSpec:
+def build_scene_spec(task: Task, physics_timestep: float = PHYSICS_TIMESTEP) -> mujoco.MjSpec:
     """The scene spec with the Panda attached at :data:`ROBOT_BASE_POSITION` and the task's bodies added."""
     spec = mujoco.MjSpec.from_file(str(SCENE_XML))
     spec.option.timestep = physics_timestep
@@ -31,6 +35,6 @@ def build_scene_spec(task: Task, physics_timestep: float) -> mujoco.MjSpec:
     return spec
 
 
-def build_scene(task: Task, physics_timestep: float = 0.002) -> mujoco.MjModel:
+def build_scene(task: Task, physics_timestep: float = PHYSICS_TIMESTEP) -> mujoco.MjModel:
     """Compile the scene of ``task``."""
     return build_scene_spec(task, physics_timestep).compile()

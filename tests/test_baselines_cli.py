@@ -1,4 +1,4 @@
-"""The train / eval / plot commands: outputs, and clear errors for bad input."""
+"""The train / eval / plot commands (``baselines.commands``): outputs, and clear errors for bad input."""
 
 from __future__ import annotations
 
@@ -10,10 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from baselines import evaluate, plot, train
+from baselines.commands import evaluate, plot, train
 from baselines.rundir import RunDir
-
-pytest.importorskip("panda_precision_bench")
 
 # 100 steps, all before learning starts: fast, and enough for checkpoints, metrics and a policy to evaluate.
 SHORT = ["--env", "PandaReach-v0", "--preset", "small", "--timesteps", "100", "--eval-freq", "50",
@@ -103,17 +101,57 @@ def test_a_truncated_checkpoint_is_reported(
     assert "is corrupt or unreadable" in err and damaged in err
 
 
-def test_ppb_has_train_and_eval(tmp_path: Path) -> None:
+def test_ppb_has_the_baselines_commands_with_their_flags() -> None:
     from panda_precision_bench.cli import build_parser
 
     args = build_parser().parse_args(["train", "--env", "PandaReach-v0", "--timesteps", "10", "--out", "x"])
     assert args.func is train.run and args.timesteps == 10
     assert build_parser().parse_args(["eval", "somewhere", "--thresholds", "0.1,0.01"]).thresholds == [0.1, 0.01]
-    for module in ("baselines.train", "baselines.evaluate", "baselines.plot", "baselines.leaderboard"):
-        help_text = subprocess.run(
-            [sys.executable, "-m", module, "--help"], capture_output=True, text=True, check=True
-        )
-        assert "usage:" in help_text.stdout
+    assert build_parser().parse_args(["plot", "a", "b", "--out", "c.png"]).run_dirs == ["a", "b"]
+    assert build_parser().parse_args(["sweep", "--thresholds", "0.05", "--out", "x"]).thresholds == "0.05"
+
+
+def test_eval_defaults_to_the_precision_presets_thresholds() -> None:
+    from panda_precision_bench.cli import build_parser
+
+    args = build_parser().parse_args(["eval", "somewhere"])
+    assert args.thresholds == [0.05, 0.02, 0.01, 0.005]  # standard, tight, precise, ultra
+    help_text = subprocess.run(["ppb", "eval", "--help"], capture_output=True, text=True, check=True).stdout
+    assert "0.05,0.02,0.01,0.005" in " ".join(help_text.split())
+
+
+@pytest.mark.parametrize(
+    "module, prog",
+    [
+        ("baselines.commands.train", "python -m baselines.commands.train"),
+        ("baselines.commands.evaluate", "python -m baselines.commands.evaluate"),
+        ("baselines.commands.plot", "python -m baselines.commands.plot"),
+        ("baselines.sweep", "python -m baselines.sweep"),
+        ("baselines.leaderboard", "python -m baselines.leaderboard"),
+    ],
+)
+def test_every_command_module_runs_with_python_m(module: str, prog: str) -> None:
+    result = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(f"usage: {prog} ")
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--distance-threshold", "0"], "must be positive and finite, got 0.0"),
+        (["--distance-threshold", "nan"], "must be positive and finite, got nan"),
+        (["--rotation-threshold", "inf"], "must be positive and finite, got inf"),
+        (["--distance-threshold", "1cm"], "must be a positive number, got '1cm'"),
+    ],
+)
+def test_train_rejects_bad_thresholds_as_flag_errors(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        train.main([*SHORT, "--out", "unused", *argv])
+    assert exit_info.value.code == 2
+    assert f"argument {argv[0]}: {message}" in capsys.readouterr().err
 
 
 def test_resuming_a_run_killed_before_its_first_checkpoint_starts_it_again(
@@ -136,7 +174,8 @@ def test_resuming_a_run_killed_before_its_first_checkpoint_starts_it_again(
         "ppb train --out {tmp}/run",
         "ppb eval {tmp}/run",
         "ppb sweep --out {tmp}/sweep",
-        "baselines.plot {tmp}/run --out {tmp}/curves.png",
+        "ppb plot {tmp}/run --out {tmp}/curves.png",
+        "baselines.commands.plot {tmp}/run --out {tmp}/curves.png",
         "baselines.leaderboard --dir {tmp}/board add {tmp}/run",
     ],
 )

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from baselines import evaluate, leaderboard, train
+from baselines import leaderboard
+from baselines.commands import evaluate, train
 from baselines.evidence import check_evidence, evidence_from_run
 from baselines.rundir import RunDir
 

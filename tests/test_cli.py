@@ -1,13 +1,19 @@
 """The ``ppb`` command line and the README's registry table."""
 
+import argparse
 import os
 import re
+import shutil
 import subprocess
 import sys
+import types
+from importlib.metadata import EntryPoint
 from pathlib import Path
 
 import pytest
 
+from panda_precision_bench import cli
+from panda_precision_bench.arguments import positive_float, positive_int, threshold_list
 from panda_precision_bench.cli import envs_table_markdown, main, presets_table_markdown
 from panda_precision_bench.registry import TASKS
 
@@ -89,6 +95,93 @@ def test_demo_render_without_a_display_says_what_to_do():
     assert line.startswith("error: --render opens a window, but there is no display") and "--video" in line
 
 
-def test_console_script_help():
-    result = subprocess.run(PPB + ["demo", "--help"], capture_output=True, text=True)
-    assert result.returncode == 0 and "--distance-threshold" in result.stdout
+def test_console_script_lists_the_core_and_the_plugged_in_commands():
+    ppb = shutil.which("ppb")
+    assert ppb is not None, "the ppb console script is not installed (pip install -e .)"
+    result = subprocess.run([ppb, "--help"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    listed = re.findall(r"^    (\w+) ", result.stdout, re.M)
+    assert listed[:2] == ["envs", "demo"] and set(listed[2:]) == {"train", "eval", "plot", "sweep"}
+    demo = subprocess.run([ppb, "demo", "--help"], capture_output=True, text=True)
+    assert demo.returncode == 0 and "--distance-threshold" in demo.stdout
+
+
+def test_the_core_cli_does_not_import_the_baselines():
+    code = (
+        "import sys, panda_precision_bench.cli; print(sorted(m for m in sys.modules if m.startswith('baselines')))"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
+
+
+def _plugins(monkeypatch: pytest.MonkeyPatch, *plugins: tuple[str, str]) -> None:
+    """Make ``ppb`` see these ``(name, "module:function")`` entry points instead of the installed ones."""
+    points = [EntryPoint(name, value, cli.COMMANDS_GROUP) for name, value in plugins]
+    monkeypatch.setattr(cli, "entry_points", lambda group: points if group == cli.COMMANDS_GROUP else [])
+
+
+def test_a_plugin_command_is_added_and_run(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]):
+    def register(subparsers: argparse._SubParsersAction, name: str) -> None:
+        parser = subparsers.add_parser(name, help="say hello")
+        parser.add_argument("--who", default="world")
+        parser.set_defaults(func=lambda args: print(f"hello {args.who}") or 0)
+
+    def replace_envs(subparsers: argparse._SubParsersAction, name: str) -> None:
+        raise AssertionError("a plugin must not replace a core command")
+
+    plugin = types.ModuleType("ppb_test_plugin")
+    plugin.register, plugin.replace_envs = register, replace_envs
+    monkeypatch.setitem(sys.modules, "ppb_test_plugin", plugin)
+    _plugins(monkeypatch, ("hello", "ppb_test_plugin:register"), ("envs", "ppb_test_plugin:replace_envs"))
+    assert main(["hello", "--who", "panda"]) == 0
+    assert capsys.readouterr().out == "hello panda\n"
+    assert main(["envs"]) == 0 and "PandaReach-v0" in capsys.readouterr().out
+
+
+def test_a_plugin_that_cannot_be_imported_is_a_one_line_error(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+):
+    _plugins(monkeypatch, ("train", "no_such_baselines.commands:register"))
+    assert "unavailable: ModuleNotFoundError" in cli.build_parser().format_help()
+    assert main(["train", "--env", "PandaReach-v0", "--out", "runs/x", "--help"]) == 2  # any flags
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err == (
+        "error: ppb train is unavailable: cannot load no_such_baselines.commands:register "
+        "(ModuleNotFoundError: No module named 'no_such_baselines')\n"
+    )
+    assert main(["demo", "PandaReach-v0", "--episodes", "1"]) == 0  # the core commands still work
+
+
+@pytest.mark.parametrize(
+    "parse, text, value",
+    [
+        (positive_int, "3", 3),
+        (positive_float, "0.005", 0.005),
+        (positive_float, "2", 2.0),
+        (threshold_list, "0.05,0.01", [0.05, 0.01]),
+        (threshold_list, "0.05, 0.02,", [0.05, 0.02]),
+    ],
+)
+def test_flag_types_accept_good_values(parse, text, value):
+    assert parse(text) == value
+
+
+@pytest.mark.parametrize(
+    "parse, text, message",
+    [
+        (positive_int, "0", "must be a positive integer, got 0"),
+        (positive_int, "1.5", "must be a positive integer, got '1.5'"),
+        (positive_float, "-0.01", "must be positive and finite, got -0.01"),
+        (positive_float, "nan", "must be positive and finite, got nan"),
+        (positive_float, "inf", "must be positive and finite, got inf"),
+        (positive_float, "1cm", "must be a positive number, got '1cm'"),
+        (threshold_list, "", "thresholds must list at least one threshold"),
+        (threshold_list, "0.05,0", "thresholds[1] must be positive and finite, got 0.0"),
+        (threshold_list, "0.05,a", "expected comma-separated numbers, got '0.05,a'"),
+    ],
+)
+def test_flag_types_reject_bad_values(parse, text, message):
+    with pytest.raises(argparse.ArgumentTypeError) as error:
+        parse(text)
+    assert message in str(error.value)

@@ -30,7 +30,6 @@ def test_spaces_match_registry(env_id):
     assert env.observation_space["observation"].shape == (spec.obs_dim,)
     assert env.observation_space["desired_goal"].shape == (spec.goal_dim,)
     assert env.observation_space["achieved_goal"].shape == (spec.goal_dim,)
-    assert env.action_space.shape == (spec.action_dim,)
     assert env.unwrapped.distance_threshold == spec.distance_threshold
     if spec.has_orientation:
         assert env.unwrapped.rotation_threshold == spec.rotation_threshold
@@ -39,6 +38,37 @@ def test_spaces_match_registry(env_id):
     assert env.observation_space.contains(observation)
     assert {"is_success", "distance"} <= set(info)
     assert ("angle" in info) == spec.has_orientation
+
+
+@pytest.mark.parametrize("block_gripper", [True, False])
+@pytest.mark.parametrize("ee_yaw_control", [False, True])
+def test_each_action_dimension_drives_its_part_and_the_observation_reports_it(block_gripper, ee_yaw_control):
+    # Through the registry's layout only (no index written here): +z lifts the TCP, the finger dimension
+    # closes the fingers, the yaw dimension turns the hand; and the robot's observation entries are the
+    # robot's measured state, at the layout's indices.
+    env = gym.make("PandaPush-v0", block_gripper=block_gripper, ee_yaw_control=ee_yaw_control)
+    base = env.unwrapped
+    layout = base.arm.layout
+    assert env.action_space.shape == (3 + (not block_gripper) + ee_yaw_control,)
+    env.reset(seed=0)
+    start_z, start_opening, start_yaw = base.robot.tcp_position[2], base.robot.finger_opening, base.robot.tcp_yaw
+    for _ in range(3):
+        observation, *_ = env.step(layout.action([0.0, 0.0, 1.0], finger=-1.0, yaw=1.0))
+    robot, entries = base.robot, observation["observation"]
+    assert robot.tcp_position[2] > start_z + 0.08  # about 5 cm a step once moving
+    assert robot.finger_opening < (start_opening - 0.05 if not block_gripper else 1e-3)
+    if ee_yaw_control:
+        assert robot.tcp_yaw > start_yaw + 0.5
+    else:
+        assert abs(robot.tcp_yaw - start_yaw) < 0.01
+    np.testing.assert_allclose(entries[:3], robot.tcp_position, atol=1e-6)
+    np.testing.assert_allclose(entries[3:6], robot.tcp_linear_velocity, atol=1e-5)
+    if not block_gripper:
+        assert entries[layout.finger_observation_index] == pytest.approx(robot.finger_opening, abs=1e-6)
+    if ee_yaw_control:
+        assert entries[layout.yaw_observation_index] == pytest.approx(robot.tcp_yaw, abs=1e-6)
+    # After the robot's entries comes the cube's state.
+    np.testing.assert_allclose(entries[layout.observation_size :][:3], base.task.cube.position, atol=1e-6)
 
 
 def test_gymnasium_check_env_is_clean(env_id):
@@ -134,8 +164,15 @@ def test_sb3_subproc_vec_env():
     envs = make_vec_env("panda_precision_bench:PandaPush-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
     observations = envs.reset()
     assert observations["desired_goal"].shape == (2, 3)
-    envs.step(np.zeros((2, 3), dtype=np.float32))
+    stepped, rewards, _, _ = envs.step(np.zeros((2, 3), dtype=np.float32))
     envs.close()
+    # The env in the first subprocess (seeded 0) does what the same env does here.
+    local = gym.make("PandaPush-v0")
+    expected, _ = local.reset(seed=0)
+    np.testing.assert_array_equal(observations["desired_goal"][0], expected["desired_goal"])
+    expected, reward, *_ = local.step(np.zeros(3, dtype=np.float32))
+    np.testing.assert_array_equal(stepped["observation"][0], expected["observation"])
+    assert rewards[0] == reward
 
 
 @pytest.mark.parametrize("precision", ["standard", "ultra"])

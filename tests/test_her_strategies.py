@@ -207,7 +207,11 @@ def test_a_registered_custom_strategy_is_used_by_sb3() -> None:
         def _goal_positions(self, current: np.ndarray, ep_length: np.ndarray) -> np.ndarray:
             return ep_length - 1
 
-    register_strategy("test_final")(FinalHerReplayBuffer)  # re-registering the same thing is a no-op
+    # Re-registering the same class (a re-imported plugin) keeps it; another class under the name is refused.
+    assert register_strategy("test_final")(FinalHerReplayBuffer) is FinalHerReplayBuffer
+    assert get_strategy("test_final").buffer_class is FinalHerReplayBuffer
+    with pytest.raises(ValueError, match="'test_final' is already registered"):
+        register_strategy("test_final", exclude_next=True)(FinalHerReplayBuffer)
     buffer = filled_buffer(get_strategy("test_final").buffer_class)
     np.random.seed(5)
     s = relabelled(buffer, batch_size=256, rounds=2)

@@ -31,10 +31,14 @@ def test_success_rate_counts_episodes_that_succeed_at_least_once() -> None:
 
 
 def test_success_rates_reject_empty_input() -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="at least one episode"):
         success_rate([])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="every episode at least one step"):
         final_step_success_rate([[True], []])
+    with pytest.raises(ValueError, match="at least one learning curve"):
+        max_success_rate([])
+    with pytest.raises(ValueError, match="at least one learning curve"):
+        mean_std_curve([])
 
 
 def test_max_success_rate_is_mean_and_population_std_of_per_seed_maxima() -> None:
@@ -66,7 +70,9 @@ def test_mean_std_curve_uses_the_common_timesteps() -> None:
 
 
 def test_learning_curve_validates_its_arrays() -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="strictly increasing"):
         curve([0, 0], [0.1, 0.2])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="equally long"):
         LearningCurve(np.array([0, 1]), np.array([0.1]))
+    with pytest.raises(ValueError, match="equally long, non-empty"):
+        curve([], [])

@@ -13,9 +13,6 @@ import pytest
 import baselines
 from baselines.strategies import FutureHerReplayBuffer, NextFutureHerReplayBuffer
 
-pytest.importorskip("rl_zoo3")
-pytest.importorskip("panda_precision_bench")
-
 CONF = Path(baselines.__file__).parent / "hyperparams" / "tqc.py"
 
 

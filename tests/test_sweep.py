@@ -45,7 +45,7 @@ def sweep_command(out: Path, *extra: str) -> list[str]:
 
 
 def trainings(out: Path) -> list[tuple[int, int]]:
-    """``(pid, parent pid)`` of the running ``baselines.train`` processes writing below ``out``."""
+    """``(pid, parent pid)`` of the running ``baselines.commands.train`` processes writing below ``out``."""
     found = []
     for proc in Path("/proc").iterdir():
         try:
@@ -53,7 +53,7 @@ def trainings(out: Path) -> list[tuple[int, int]]:
             parent = int((proc / "stat").read_text().rsplit(")", 1)[1].split()[1])
         except (OSError, ValueError, IndexError):
             continue
-        if b"baselines.train" in command and any(part.startswith(str(out).encode()) for part in command):
+        if b"baselines.commands.train" in command and any(part.startswith(str(out).encode()) for part in command):
             found.append((int(proc.name), parent))
     return found
 
@@ -187,9 +187,11 @@ def test_killed_sweep_resumes_then_skips(tmp_path, capsys):
     )
     try:
         wait_for(lambda: mid_run_checkpoint(run_path(tmp_path, 0)), 120, "a checkpoint of seed0")
+        running = trainings(tmp_path)
     finally:
         process.send_signal(signal.SIGKILL)
         process.wait()
+    assert [parent for _, parent in running] == [process.pid]  # one job: the sweep's own training, found
     wait_for(lambda: not trainings(tmp_path), 10, "the trainings to die with the sweep")
     killed_at = {}
     for seed in (0, 1):

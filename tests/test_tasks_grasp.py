@@ -8,11 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from panda_precision_bench.env import MAX_HAND_YAW
-from panda_precision_bench.goals import quaternion_yaw
+from panda_precision_bench.arm import MAX_HAND_YAW
+from panda_precision_bench.goals import quaternion_yaw, wrap_angle
 from panda_precision_bench.robot import FINGER_GRASP_SOLREF, FINGER_GRASP_SOLREFFRICTION
 from panda_precision_bench.scripted import run_episode, scripted_policy
-from panda_precision_bench.scripted.common import wrap_angle
 from panda_precision_bench.scripted.pick import grasp_yaw
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
 from panda_precision_bench.tasks.pick_and_place import GOAL_IN_AIR_PROBABILITY, GOAL_MAX_LIFT
@@ -169,7 +168,8 @@ def test_rotate_yaws_span_the_hand_range_and_the_hand_yaw_is_observed():
     for _ in range(3):  # turn the hand at full speed, 0.25 rad per step
         observation, *_ = env.step(np.array([0.0, 0.0, 0.0, 0.0, 1.0], dtype=np.float32))
     assert base.robot.tcp_yaw > 0.25
-    assert observation["observation"][7] == pytest.approx(base.robot.tcp_yaw, abs=1e-6)  # after pos, vel, fingers
+    yaw_index = base.arm.layout.yaw_observation_index
+    assert observation["observation"][yaw_index] == pytest.approx(base.robot.tcp_yaw, abs=1e-6)
 
 
 def test_grasp_yaw_fits_the_cube_and_keeps_the_hand_in_range():

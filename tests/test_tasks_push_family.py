@@ -12,7 +12,6 @@ from panda_precision_bench.goals import quaternion_yaw
 from panda_precision_bench.scripted import run_episode, scripted_policy
 from panda_precision_bench.scripted.flip import up_face
 from panda_precision_bench.scripted.slide import PUCK_REACH_X
-from panda_precision_bench.tasks.flip import FlipTask
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, FACE_TILE_RGB
 from panda_precision_bench.tasks.push_and_balance import RAMP_ANGLE, SLOPE_QUATERNION, slope_point
 from panda_precision_bench.tasks.slide import GOAL_LOW, PUCK_HALF_HEIGHT, PUCK_RADIUS, SLIDE_FRICTION
@@ -186,18 +185,21 @@ def test_flip_starts_and_goals_have_every_face_up_and_the_faces_look_different()
         ("PandaFlip-v0", True, False),
     ],
 )
-def test_gripper_and_yaw_defaults_and_overrides_reach_the_oracle(env_id, fingers, yaw):
-    task = gym.make(env_id).unwrapped.task
-    assert (not task.block_gripper_default, task.ee_yaw_control_default) == (fingers, yaw)
-    # Flip the defaults at make: the action space follows, and the oracle's actions fit it.
-    env = gym.make(env_id, block_gripper=fingers, ee_yaw_control=not yaw)
-    assert env.action_space.shape == (3 + (not fingers) + (not yaw),)
-    policy = scripted_policy(env)
-    observation, _ = env.reset(seed=0)
-    for _ in range(3):
-        action = policy(observation)
-        assert env.action_space.contains(action.astype(np.float32))
-        observation, *_ = env.step(action)
+def test_push_oracles_push_with_closed_pads_at_zero_yaw_whatever_the_settings(env_id, fingers, yaw):
+    # With the task's default settings and with both flipped: the oracle's actions fit the action space, its
+    # fingers close (or stay closed) and the hand does not turn, where fingers and yaw are controlled.
+    for block_gripper, ee_yaw_control in ((not fingers, yaw), (fingers, not yaw)):
+        env = gym.make(env_id, block_gripper=block_gripper, ee_yaw_control=ee_yaw_control)
+        robot = env.unwrapped.robot
+        policy = scripted_policy(env)
+        observation, _ = env.reset(seed=0)
+        policy.reset()
+        for _ in range(10):
+            action = policy(observation)
+            assert env.action_space.contains(action.astype(np.float32))
+            observation, *_ = env.step(action)
+        assert robot.finger_opening < 0.005, (block_gripper, ee_yaw_control)
+        assert abs(robot.tcp_yaw) < 0.05, (block_gripper, ee_yaw_control)  # a turn would be 0.25 rad a step
 
 
 @pytest.mark.parametrize(
@@ -218,7 +220,6 @@ def test_oracle_solves_seeded_episodes(env_id, precision, seeds):
 
 
 def test_flip_oracle_tips_the_cube_over_an_edge():
-    assert FlipTask.block_gripper_default is False
     env = gym.make("PandaFlip-v0")
     policy = scripted_policy(env)
     observation, _ = env.reset(seed=3)

@@ -15,7 +15,7 @@ import gymnasium as gym
 import pytest
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
-from baselines import train
+from baselines.commands import train
 from baselines.rundir import RunDir
 from baselines.training import checkpoint_step, load_policy
 
@@ -41,8 +41,11 @@ def test_next_future_tqc_learns_reach_at_1cm(tmp_path: Path) -> None:
     assert max(row["success_rate"] for row in rows) >= 0.9, rows
 
 
+TRAIN = [sys.executable, "-m", "baselines.commands.train"]
+
+
 def _train_command(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "baselines.train", "--out", str(out), "--no-progress", "--device", "cpu", *extra]
+    return [*TRAIN, "--out", str(out), "--no-progress", "--device", "cpu", *extra]
 
 
 def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -> None:
@@ -103,7 +106,7 @@ def test_ctrl_c_says_what_was_kept_and_lost_and_how_to_resume(tmp_path: Path) ->
     run = RunDir(out)
     flags = ["--env", "PandaReach-v0", "--preset", "small", "--timesteps", "100000", "--eval-freq", "50",
              "--eval-episodes", "2"]  # fmt: skip
-    command = [sys.executable, "-m", "baselines.train", "--out", str(out), "--device", "cpu", *flags]  # with a bar
+    command = [*TRAIN, "--out", str(out), "--device", "cpu", *flags]  # with a bar
     with open(tmp_path / "stderr.txt", "w+", encoding="utf-8") as stderr:
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stderr, preexec_fn=_default_sigint)
         try:  # Ctrl-C once a checkpoint after step 0 exists
@@ -121,9 +124,11 @@ def test_ctrl_c_says_what_was_kept_and_lost_and_how_to_resume(tmp_path: Path) ->
         err = stderr.read()
     assert "Traceback" not in err
     kept = checkpoint_step(run)
+    assert kept is not None and kept >= 50 and kept % 50 == 0  # a checkpoint after step 0, at an evaluation
     interrupted, *report = err.replace("\r", "\n").splitlines()[-4:]  # the bar redraws its line with \r
     assert interrupted.startswith("interrupted at step "), err[-2000:]  # on a line of its own, not the bar's
     step = int(interrupted.removeprefix("interrupted at step "))
+    assert kept <= step < 100000  # stopped mid-run, at or after its last checkpoint
     assert report == [
         f"kept: the checkpoint at step {kept} in {run.checkpoints}",
         f"lost: the {step - kept} step(s) since that checkpoint" if step > kept else "lost: nothing",

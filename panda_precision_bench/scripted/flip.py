@@ -3,15 +3,24 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
-from panda_precision_bench.env import PandaGoalEnv
-from panda_precision_bench.scripted.common import move_action, wrap_angle
-from panda_precision_bench.scripted.push_and_rotate import PosePusher, leading_span
-from panda_precision_bench.scripted.pushing import approach, with_hand
+from panda_precision_bench.scripted.common import Oracle, move_action, wrap_angle
+from panda_precision_bench.scripted.pusher_skills import (
+    CUBE_KEEP_OUT,
+    TRAVEL_HEIGHT,
+    PosePusher,
+    approach,
+    closed_pads_action,
+    leading_span,
+)
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
+
+if TYPE_CHECKING:
+    from panda_precision_bench.env import PandaGoalEnv
 
 #: Outward normals, in the cube's frame, of its faces +x, -x, +y, -y, +z, -z.
 _FACE_NORMALS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
@@ -28,7 +37,7 @@ def up_face(quaternion: np.ndarray) -> int:
     return int(np.argmax(_FACE_NORMALS @ _rotation(quaternion)[2]))
 
 
-class FlipOracle:
+class FlipOracle(Oracle):
     """Tip the cube until the goal's top face is up, then push it to the goal's position and yaw.
 
     A tip rolls the cube over its far bottom edge, the side face that is to come up first: the closed pads
@@ -44,7 +53,7 @@ class FlipOracle:
     press = 0.002
     tip_rate = 0.1
     max_tip_angle = 1.1
-    travel_height = 0.075
+    travel_height = TRAVEL_HEIGHT
     standoff = 0.006
     #: The tip is over once the rising face points this far up (the cube then falls onto it by itself).
     tipped = 0.8
@@ -53,19 +62,19 @@ class FlipOracle:
     reach_x = 0.19
 
     def __init__(self, env: PandaGoalEnv) -> None:
-        self.env = env
+        super().__init__(env)
         self.pusher = PosePusher(env)
-        self._episode_goal: np.ndarray | None = None
-        self._arc: tuple[np.ndarray, np.ndarray, float] | None = None  # pivot (x, y), push direction, turn
         self._reach = 0.0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the current tip and stroke (for a new episode)."""
+        self.pusher.reset()
+        self._arc: tuple[np.ndarray, np.ndarray, float] | None = None  # pivot (x, y), push direction, turn
 
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         achieved = np.asarray(observation["achieved_goal"], dtype=float)
         goal = np.asarray(observation["desired_goal"], dtype=float)
-        if self._episode_goal is None or not np.array_equal(goal, self._episode_goal):
-            self._episode_goal = goal
-            self.pusher.reset()
-            self._arc = None
         cube, quaternion, goal_quaternion = achieved[:3], achieved[3:], goal[3:]
         rotation = _rotation(quaternion)
         wanted = up_face(goal_quaternion)  # the face, in the cube's frame, the goal has on top
@@ -87,7 +96,7 @@ class FlipOracle:
             side_normal = rotation @ _FACE_NORMALS[side]
             face_angle = math.atan2(side_normal[1], side_normal[0])
             translation = self.pusher.act(cube[:2], face_angle, yaw_error, goal[:2])
-        return with_hand(self.env, translation)
+        return closed_pads_action(self.env, translation)
 
     def _tip(self, cube: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """Tip up the side face with outward ``normal``: the pads press it low and move along the circle it
@@ -113,9 +122,7 @@ class FlipOracle:
         reach, low, high = leading_span(-push, tangent)
         self._reach = reach
         stand = cube[:2] - (CUBE_HALF_SIZE + reach + self.standoff) * push - (low + high) / 2 * tangent
-        action = approach(
-            self.env, stand, cube[:2], CUBE_HALF_SIZE * math.sqrt(2) + 0.025, self.tip_height, self.travel_height
-        )
+        action = approach(self.env, stand, cube[:2], CUBE_KEEP_OUT, self.tip_height, self.travel_height)
         if action is not None:
             return action
         self._arc = (cube[:2] + CUBE_HALF_SIZE * push - (low + high) / 2 * tangent, push, 0.0)

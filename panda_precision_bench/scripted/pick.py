@@ -8,14 +8,18 @@ by itself from a missed grasp or a dropped cube: it opens the fingers, rises and
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from panda_precision_bench.env import MAX_HAND_YAW, PandaGoalEnv
+from panda_precision_bench.arm import MAX_HAND_YAW
 from panda_precision_bench.goals import quaternion_yaw
 from panda_precision_bench.robot import MAX_FINGER_OPENING
-from panda_precision_bench.scripted.common import move_action, wrap_angle
+from panda_precision_bench.scripted.common import Oracle, move_action, wrap_angle
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
+
+if TYPE_CHECKING:
+    from panda_precision_bench.env import PandaGoalEnv
 
 CUBE_SIZE = 2 * CUBE_HALF_SIZE
 #: Height of the TCP above the cube centre while lining up over it (the fingertips clear the top by 3 cm).
@@ -40,18 +44,15 @@ class GraspSkills:
         self.env = env
 
     def _action(self, target: np.ndarray, finger: float, hand_yaw: float | None) -> np.ndarray:
-        env = self.env
-        parts = [move_action(env, target), [finger]]
-        if env.ee_yaw_control:
-            turn = 0.0 if hand_yaw is None else wrap_angle(hand_yaw - env.robot.tcp_yaw) / env.max_yaw_step
-            parts.append([np.clip(turn, -1.0, 1.0)])
-        return np.concatenate(parts)
+        arm = self.env.arm
+        turn = 0.0 if hand_yaw is None else arm.turn_towards(hand_yaw)
+        return arm.action(move_action(self.env, target), finger=finger, yaw=turn)
 
     def holds(self, cube: np.ndarray) -> bool:
         """Whether the fingers squeeze the cube centred at ``cube``: they have stopped on it (across its faces
         or, for a cube knocked askew, across its corners) with the cube between the fingertips."""
         robot = self.env.robot
-        stopped = bool(np.all(np.abs(robot.data.qvel[robot.finger_dof_adr]) < 0.02))
+        stopped = bool(np.all(np.abs(robot.finger_velocities) < 0.02))
         on_cube = CUBE_SIZE - 0.006 < robot.finger_opening < CUBE_SIZE * math.sqrt(2) + 0.002
         return stopped and on_cube and bool(np.linalg.norm(cube - robot.tcp_position) < 0.015)
 
@@ -98,10 +99,11 @@ class GraspSkills:
         return self._action(self.env.robot.tcp_position, _OPEN, None)
 
 
-class PickAndPlaceOracle:
+class PickAndPlaceOracle(Oracle):
     """Grasp the cube, carry it to the goal and hold it there (a goal in the air cannot be let go of)."""
 
     def __init__(self, env: PandaGoalEnv) -> None:
+        super().__init__(env)
         self.skills = GraspSkills(env)
 
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:
@@ -129,14 +131,14 @@ def grasp_yaw(cube_yaw: float, goal_yaw: float, margin: float = 0.1) -> float:
     return min((cube_yaw + quarter * math.pi / 2 for quarter in range(-2, 3)), key=cost)
 
 
-class PickAndPlaceRotateOracle:
+class PickAndPlaceRotateOracle(Oracle):
     """:class:`PickAndPlaceOracle` with yaw: grasp at :func:`grasp_yaw`, then turn the hand by the cube's
     remaining yaw error while carrying it."""
 
     def __init__(self, env: PandaGoalEnv) -> None:
         if not env.ee_yaw_control:
             raise ValueError("the rotating oracle needs the yaw action: make the env with ee_yaw_control=True")
-        self.env = env
+        super().__init__(env)
         self.skills = GraspSkills(env)
 
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:

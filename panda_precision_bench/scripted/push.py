@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from panda_precision_bench.env import PandaGoalEnv
-from panda_precision_bench.scripted.common import move_action
+from panda_precision_bench.scripted.common import Oracle, move_action
+from panda_precision_bench.scripted.pusher_skills import TRAVEL_HEIGHT, closed_pads_action
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
 
 
-class PushOracle:
+class PushOracle(Oracle):
     """Closed-loop pushing with the closed fingers.
 
     The pusher works from behind the cube on the line from the goal through the cube. Off that line it lifts
@@ -20,7 +20,7 @@ class PushOracle:
 
     #: TCP height while pushing (the cube's centre) and while passing over the cube.
     push_height = CUBE_HALF_SIZE
-    travel_height = 0.075
+    travel_height = TRAVEL_HEIGHT
     #: Distance from the cube centre to the TCP where the pads touch the cube's face (19-35 mm by direction).
     contact_offset = CUBE_HALF_SIZE + 0.012
     #: Sideways error, in metres, up to which the pusher keeps pushing and corrects on the way.
@@ -34,10 +34,10 @@ class PushOracle:
     #: Largest pusher advance per step (a full action).
     max_push_step = 0.05
 
-    def __init__(self, env: PandaGoalEnv) -> None:
-        self.env = env
-
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        return closed_pads_action(self.env, self._translation(observation))
+
+    def _translation(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         env = self.env
         cube = np.asarray(observation["achieved_goal"], dtype=float)
         goal = np.asarray(observation["desired_goal"], dtype=float)

@@ -4,16 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from panda_precision_bench.env import PandaGoalEnv
-from panda_precision_bench.scripted.common import move_action
-from panda_precision_bench.scripted.pushing import approach, pad_reach, with_hand
+from panda_precision_bench.scripted.common import Oracle, move_action
+from panda_precision_bench.scripted.pusher_skills import (
+    CUBE_KEEP_OUT,
+    TRAVEL_HEIGHT,
+    approach,
+    closed_pads_action,
+    pad_reach,
+)
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
 from panda_precision_bench.tasks.push_and_balance import RAMP_ANGLE, RAMP_START_X
 
 _UP = np.array([np.cos(RAMP_ANGLE), 0.0, np.sin(RAMP_ANGLE)])
 
 
-class PushAndBalanceOracle:
+class PushAndBalanceOracle(Oracle):
     """Push the cube along the table to the foot of the slope, in line with the goal, then up the slope to
     the goal, and hold it there.
 
@@ -26,7 +31,7 @@ class PushAndBalanceOracle:
     """
 
     push_height = CUBE_HALF_SIZE
-    travel_height = 0.075
+    travel_height = TRAVEL_HEIGHT
     #: Gap between pads and cube from which a push starts.
     standoff = 0.006
     #: Push per step on the table and up the slope (m), and the share of the remaining distance per step.
@@ -51,11 +56,8 @@ class PushAndBalanceOracle:
     #: The cube counts as at the slope once its centre is this close (m) to resting against the toe.
     toe_margin = 0.002
 
-    def __init__(self, env: PandaGoalEnv) -> None:
-        self.env = env
-
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        return with_hand(self.env, self._translation(observation))
+        return closed_pads_action(self.env, self._translation(observation))
 
     def _translation(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         env = self.env
@@ -88,7 +90,5 @@ class PushAndBalanceOracle:
             target = hand[:2] + self.push_step * direction - lateral * sideways
             return move_action(env, np.array([*target, self.push_height]), gain=1.0)
         stand = cube[:2] - (contact + self.standoff) * direction
-        action = approach(
-            env, stand, cube[:2], CUBE_HALF_SIZE * np.sqrt(2) + 0.025, self.push_height, self.travel_height
-        )
+        action = approach(env, stand, cube[:2], CUBE_KEEP_OUT, self.push_height, self.travel_height)
         return action if action is not None else move_action(env, np.array([*stand, self.push_height]))

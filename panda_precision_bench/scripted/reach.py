@@ -4,15 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from panda_precision_bench.env import PandaGoalEnv
-from panda_precision_bench.scripted.common import move_action
+from panda_precision_bench.scripted.common import Oracle, move_action
 
 
-class ReachOracle:
-    """Straight to the goal."""
-
-    def __init__(self, env: PandaGoalEnv) -> None:
-        self.env = env
+class ReachOracle(Oracle):
+    """Straight to the goal (fingers and hand yaw, where they are controlled, held where they are)."""
 
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        return move_action(self.env, observation["desired_goal"].astype(float))
+        return self.env.arm.action(move_action(self.env, observation["desired_goal"].astype(float)))

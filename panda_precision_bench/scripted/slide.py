@@ -3,19 +3,23 @@
 from __future__ import annotations
 
 import copy
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
-from panda_precision_bench.env import PandaGoalEnv
-from panda_precision_bench.scripted.pushing import PAD_HALF_EXTENT, approach, with_hand
+from panda_precision_bench.scripted.common import Oracle
+from panda_precision_bench.scripted.pusher_skills import PAD_HALF_EXTENT, approach, closed_pads_action
 from panda_precision_bench.tasks.slide import PUCK_HALF_HEIGHT, PUCK_RADIUS, SLIDE_FRICTION
+
+if TYPE_CHECKING:
+    from panda_precision_bench.env import PandaGoalEnv
 
 #: The farthest the hand can push a puck's centre in x (TCP reach at the table 0.21, plus pads and radius).
 PUCK_REACH_X = 0.25
 
 
-class SlideOracle:
+class SlideOracle(Oracle):
     """A calibrated strike: one shove whose strength and aim are found by simulating it.
 
     On a slippery table the puck leaves the pads at the *peak* speed of the hand within a control step, plus
@@ -51,25 +55,22 @@ class SlideOracle:
     max_aims = 5
 
     def __init__(self, env: PandaGoalEnv) -> None:
-        self.env = env
+        super().__init__(env)
         self._twin = copy.deepcopy(env)
         self.deceleration = SLIDE_FRICTION * float(np.linalg.norm(env.model.opt.gravity))
-        self._episode_goal: np.ndarray | None = None
-        self._reset()
+        self.reset()
 
-    def _reset(self) -> None:
+    def reset(self) -> None:
+        """Forget the planned strike and the aim (for a new episode)."""
         self._planned: list[np.ndarray] = []
         self._aim, self._aims = 0.0, 0
 
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         goal = np.asarray(observation["desired_goal"][:2], dtype=float)
-        if self._episode_goal is None or not np.array_equal(goal, self._episode_goal):
-            self._episode_goal = goal  # a new episode
-            self._reset()
         if not self._planned:
             translation = self._translation(observation, goal)
             if translation is not None:
-                return with_hand(self.env, translation)
+                return closed_pads_action(self.env, translation)
         return self._planned.pop(0)
 
     def _translation(self, observation: dict[str, np.ndarray], goal: np.ndarray) -> np.ndarray | None:
@@ -129,7 +130,7 @@ class SlideOracle:
         actions = []
         for move in moves:
             dz = (self.strike_height - twin.robot.tcp_position[2]) / twin.max_step_size
-            action = with_hand(twin, np.clip(np.array([*move, dz]), -1.0, 1.0))
+            action = closed_pads_action(twin, np.clip(np.array([*move, dz]), -1.0, 1.0))
             twin.step(action)
             actions.append(action)
         state = twin.task.puck.state()

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from panda_precision_bench.env import PandaGoalEnv
+from panda_precision_bench.scripted.common import Oracle
 from panda_precision_bench.scripted.pick import GraspSkills
 from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE
+
+if TYPE_CHECKING:
+    from panda_precision_bench.env import PandaGoalEnv
 
 #: Height of a carried cube's bottom above the table in transit: 2 cm over the top of the other cube, which
 #: the fingertips (level with the carried cube's lower half) would otherwise knock over.
@@ -17,11 +22,11 @@ RELEASE_DISTANCE = 0.0015
 REDO_DISTANCE = 0.004
 
 
-class StackOracle:
+class StackOracle(Oracle):
     """Put the red cube on its spot and let it go, then bring the green cube onto it and hold it there."""
 
     def __init__(self, env: PandaGoalEnv) -> None:
-        self.env = env
+        super().__init__(env)
         self.skills = GraspSkills(env)
 
     def __call__(self, observation: dict[str, np.ndarray]) -> np.ndarray:

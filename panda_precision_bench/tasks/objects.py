@@ -12,13 +12,22 @@ OBJECT_STATE_SIZE = 13
 CUBE_HALF_SIZE = 0.02
 # Plastic on wood-like table; the fingertip pads have their own, higher friction (see robot.py).
 OBJECT_FRICTION = (0.8, 0.005, 0.0001)
+#: Colour (RGBA) of the object of the one-object tasks (cube or puck).
+CUBE_RGBA = (0.1, 0.35, 0.9, 1.0)
+#: Opacity of a goal marker.
+GHOST_ALPHA = 0.3
+
+
+def ghost_rgba(rgba: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    """The colour of an object's goal marker: the object's colour, mostly transparent."""
+    return (*rgba[:3], GHOST_ALPHA)
 
 
 def add_free_box(
     spec: mujoco.MjSpec,
     name: str,
     half_size: float = CUBE_HALF_SIZE,
-    rgba: tuple[float, float, float, float] = (0.1, 0.35, 0.9, 1.0),
+    rgba: tuple[float, float, float, float] = CUBE_RGBA,
     mass: float = 0.1,
 ) -> mujoco.MjsBody:
     """A free cube ``name`` (geom ``name``), 100 g by default."""

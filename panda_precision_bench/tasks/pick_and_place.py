@@ -20,14 +20,19 @@ from panda_precision_bench.robot import (
     FINGER_PAD_FRICTION,
     ROBOT_PREFIX,
 )
-from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, add_free_box, add_goal_marker
+from panda_precision_bench.tasks.objects import (
+    CUBE_HALF_SIZE,
+    CUBE_RGBA,
+    add_free_box,
+    add_goal_marker,
+    ghost_rgba,
+)
 from panda_precision_bench.tasks.push import PushTask, table_point
 
 #: Largest height of the cube's bottom face above the table at the goal (panda-gym's ``goal_z_range``).
 GOAL_MAX_LIFT = 0.2
 #: Share of goals above the table; the others lie on it.
 GOAL_IN_AIR_PROBABILITY = 0.7
-CUBE_RGBA = (0.1, 0.35, 0.9, 1.0)
 
 
 def lifted_goal(rng: np.random.Generator) -> np.ndarray:
@@ -52,11 +57,6 @@ def add_grasp_contacts(spec: mujoco.MjSpec, geom: str) -> None:
                 solref=list(FINGER_GRASP_SOLREF),
                 solreffriction=list(FINGER_GRASP_SOLREFFRICTION),
             )
-
-
-def ghost_rgba(rgba: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
-    """The colour of an object's goal marker: the object's colour, mostly transparent."""
-    return (*rgba[:3], 0.3)
 
 
 class PickAndPlaceTask(PushTask):

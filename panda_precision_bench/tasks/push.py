@@ -6,7 +6,14 @@ import mujoco
 import numpy as np
 
 from panda_precision_bench.tasks.base import Task
-from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, FreeBody, add_free_box, add_goal_marker
+from panda_precision_bench.tasks.objects import (
+    CUBE_HALF_SIZE,
+    CUBE_RGBA,
+    FreeBody,
+    add_free_box,
+    add_goal_marker,
+    ghost_rgba,
+)
 
 #: Half side of the square, centred on the table, where cube and goal are sampled.
 SAMPLE_HALF_RANGE = 0.15
@@ -30,7 +37,7 @@ class PushTask(Task):
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_free_box(spec, "cube")
-        add_goal_marker(spec, 0, mujoco.mjtGeom.mjGEOM_BOX, [CUBE_HALF_SIZE] * 3, (0.1, 0.35, 0.9, 0.3))
+        add_goal_marker(spec, 0, mujoco.mjtGeom.mjGEOM_BOX, [CUBE_HALF_SIZE] * 3, ghost_rgba(CUBE_RGBA))
 
     def bind_objects(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self.cube = FreeBody(model, data, "cube")

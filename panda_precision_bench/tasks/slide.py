@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 
 from panda_precision_bench.tasks.base import Task
-from panda_precision_bench.tasks.objects import FreeBody, add_goal_marker
+from panda_precision_bench.tasks.objects import CUBE_RGBA, FreeBody, add_goal_marker, ghost_rgba
 from panda_precision_bench.tasks.push import SAMPLE_HALF_RANGE, table_point
 
 PUCK_RADIUS = 0.03
@@ -50,13 +50,13 @@ class SlideTask(Task):
             name="puck",
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
             size=[PUCK_RADIUS, PUCK_HALF_HEIGHT, 0.0],
-            rgba=[0.1, 0.35, 0.9, 1.0],
+            rgba=list(CUBE_RGBA),
             mass=PUCK_MASS,
             friction=[SLIDE_FRICTION, 0.0, 0.0],
             condim=3,
         )
         add_goal_marker(
-            spec, 0, mujoco.mjtGeom.mjGEOM_CYLINDER, [PUCK_RADIUS, PUCK_HALF_HEIGHT, 0.0], (0.1, 0.35, 0.9, 0.3)
+            spec, 0, mujoco.mjtGeom.mjGEOM_CYLINDER, [PUCK_RADIUS, PUCK_HALF_HEIGHT, 0.0], ghost_rgba(CUBE_RGBA)
         )
 
     def bind_objects(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:

@@ -7,8 +7,8 @@ import numpy as np
 
 from panda_precision_bench.goals import GoalLayout
 from panda_precision_bench.tasks.base import Task
-from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, FreeBody, add_free_box, add_goal_marker
-from panda_precision_bench.tasks.pick_and_place import add_grasp_contacts, ghost_rgba
+from panda_precision_bench.tasks.objects import CUBE_HALF_SIZE, FreeBody, add_free_box, add_goal_marker, ghost_rgba
+from panda_precision_bench.tasks.pick_and_place import add_grasp_contacts
 from panda_precision_bench.tasks.push import table_point
 
 #: Smallest horizontal distance between the cube centres at reset, and between the green cube and the target

@@ -1,8 +1,9 @@
-"""``ppb eval`` / ``python -m baselines.evaluate``: success of a trained policy at several distance thresholds.
+"""``ppb eval``: success of a trained policy at several distance thresholds.
 
-Example::
+Example (``python -m baselines.commands.evaluate`` is the same command)::
 
-    python -m baselines.evaluate runs/reach_1cm_nf_s0 --thresholds 0.05,0.02,0.01,0.005 --episodes 100
+    ppb eval runs/reach_1cm_nf_s0 --episodes 100                  # at the precision presets' thresholds
+    ppb eval runs/reach_1cm_nf_s0 --thresholds 0.03,0.01,0.003    # at these
 
 Every threshold is evaluated on the very same episodes (played once; success at each threshold is computed from
 their per-step distances and angles), so a looser threshold never does worse. By default the episodes are
@@ -21,35 +22,28 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from baselines.commands import add_command
 from baselines.errors import UserError, run_command
+from panda_precision_bench.arguments import positive_float, positive_int, threshold_list
+from panda_precision_bench.precision import PRESET_DISTANCES
 
 if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
     from baselines.rundir import RunDir
 
-__all__ = ["add_arguments", "main", "run"]
+__all__ = ["HELP", "add_arguments", "main", "register", "run"]
 
-
-def thresholds_list(text: str) -> list[float]:
-    try:
-        values = [float(item) for item in text.split(",") if item.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
-    if not values or any(not value > 0 for value in values):
-        raise argparse.ArgumentTypeError(f"expected positive comma-separated thresholds, got {text!r}")
-    return values
+HELP = "evaluate a trained policy at several distance thresholds (precision curve)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``eval`` flags to ``parser``."""
-    from baselines.train import positive_float
-    from panda_precision_bench.cli import positive_int
-
     parser.add_argument("run_dir", metavar="DIR", help="run directory written by train")
     parser.add_argument(
         "--thresholds",
-        type=thresholds_list,
-        default=[0.05, 0.02, 0.01, 0.005],
-        help="comma-separated distance thresholds in m (default 0.05,0.02,0.01,0.005)",
+        type=threshold_list,
+        default=list(PRESET_DISTANCES),
+        help="comma-separated distance thresholds in m (default: the precision presets', "
+        f"{','.join(f'{threshold:g}' for threshold in PRESET_DISTANCES)})",
     )
     parser.add_argument("--episodes", type=positive_int, default=50, help="episodes per threshold (default 50)")
     parser.add_argument(
@@ -141,8 +135,15 @@ def _evaluate(args: argparse.Namespace) -> int:
 run = functools.partial(run_command, _evaluate)
 
 
+def register(subparsers: argparse._SubParsersAction, name: str = "eval") -> None:
+    """Add this command to ``ppb`` (the ``panda_precision_bench.commands`` entry point ``eval``)."""
+    add_command(subparsers, name, sys.modules[__name__])
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m baselines.evaluate", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.commands.evaluate", description=__doc__.splitlines()[0]
+    )
     add_arguments(parser)
     return run(parser.parse_args(argv))
 

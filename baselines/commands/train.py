@@ -1,11 +1,11 @@
-"""``ppb train`` / ``python -m baselines.train``: train a TQC + HER agent into a run directory.
+"""``ppb train``: train a TQC + HER agent into a run directory.
 
-Example::
+Example (``python -m baselines.commands.train`` is the same command)::
 
-    python -m baselines.train --env PandaReach-v0 --strategy next_future --distance-threshold 0.01 \\
+    ppb train --env PandaReach-v0 --strategy next_future --distance-threshold 0.01 \\
         --preset small --seed 0 --timesteps 10000 --out runs/reach_1cm_nf_s0
-    python -m baselines.train --out runs/reach_1cm_nf_s0 --resume            # continue a killed run
-    python -m baselines.train --out runs/reach_1cm_nf_s0 --resume --timesteps 20000   # extend it
+    ppb train --out runs/reach_1cm_nf_s0 --resume            # continue a killed run
+    ppb train --out runs/reach_1cm_nf_s0 --resume --timesteps 20000   # extend it
 """
 
 from __future__ import annotations
@@ -19,13 +19,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from baselines.commands import add_command
 from baselines.errors import UserError, run_command
-from panda_precision_bench.cli import positive_int
+from panda_precision_bench.arguments import positive_float, positive_int
 
 if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
     from baselines.rundir import RunConfig, RunDir
 
-__all__ = ["add_arguments", "main", "run"]
+__all__ = ["HELP", "add_arguments", "main", "register", "run"]
+
+HELP = "train a TQC + HER agent (checkpoints, evaluation, --resume)"
 
 #: Defaults of the run-defining flags, used for new runs; with --resume these flags default to the run's values.
 DEFAULTS = {
@@ -36,13 +39,6 @@ DEFAULTS = {
     "eval_episodes": 20,
     "n_envs": 1,
 }
-
-
-def positive_float(text: str) -> float:
-    value = float(text)
-    if not value > 0 or math.isinf(value):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -210,8 +206,15 @@ def _interrupted_report(out: str, run_dir: RunDir, step: int | None) -> str:
 run = functools.partial(run_command, _train)
 
 
+def register(subparsers: argparse._SubParsersAction, name: str = "train") -> None:
+    """Add this command to ``ppb`` (the ``panda_precision_bench.commands`` entry point ``train``)."""
+    add_command(subparsers, name, sys.modules[__name__])
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m baselines.train", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.commands.train", description=__doc__.splitlines()[0]
+    )
     add_arguments(parser)
     return run(parser.parse_args(argv))
 

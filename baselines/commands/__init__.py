@@ -1,0 +1,24 @@
+"""The command-line programs of the baselines: ``ppb train`` (:mod:`.train`), ``ppb eval`` (:mod:`.evaluate`)
+and ``ppb plot`` (:mod:`.plot`); ``ppb sweep`` is :mod:`baselines.sweep`. The library code they run is in
+:mod:`baselines.training`, :mod:`baselines.evaluation` and :mod:`baselines.plotting`.
+
+Each command module has ``add_arguments(parser)``, ``run(args) -> exit code``, ``main(argv)`` (for
+``python -m baselines.commands.<module>``) and ``register(subparsers, name)``, which ``ppb`` calls through the
+``panda_precision_bench.commands`` entry points in pyproject.toml.
+"""
+
+from __future__ import annotations
+
+import argparse
+from types import ModuleType
+
+__all__ = ["add_command"]
+
+
+def add_command(subparsers: argparse._SubParsersAction, name: str, module: ModuleType) -> argparse.ArgumentParser:
+    """Add ``module`` (with ``HELP``, ``add_arguments`` and ``run``) to ``subparsers`` as the command ``name``; a
+    parsed namespace's ``func(args)`` returns the exit code."""
+    parser = subparsers.add_parser(name, help=module.HELP, description=module.__doc__.split("\n\n")[0])
+    module.add_arguments(parser)
+    parser.set_defaults(func=module.run)
+    return parser
