@@ -496,7 +496,8 @@ def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
 
     config = RunConfig.from_json(doc["config"])
     last = doc["evaluations"][-1]
-    model = load_policy(run.final_model, device)
+    backend = doc.get("provenance", {}).get("backend", "sb3")  # evidence.BACKENDS has checked it
+    model = load_policy(run.final_model, device, backend)
     env = make_eval_env(config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold)
     try:
         result = evaluate(model, env, config.eval_episodes, last["eval_seed"])

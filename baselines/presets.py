@@ -42,9 +42,21 @@ class Preset:
     top_quantiles_to_drop_per_net: int = 2
     ent_coef: str = "auto"
 
-    def tqc_kwargs(self, strategy: Strategy) -> dict[str, Any]:
-        """Keyword arguments of ``sb3_contrib.TQC`` (besides policy, env and run settings) for ``strategy``."""
-        return {
+    def tqc_kwargs(self, strategy: Strategy, backend: str = "sb3") -> dict[str, Any]:
+        """Keyword arguments of the TQC class of ``backend`` (``sb3``: ``sb3_contrib.TQC``, ``sbx``:
+        ``sbx.TQC``), besides policy, env and run settings, for ``strategy``: the one place where a preset
+        becomes a backend's arguments. ``ValueError`` naming the value for a preset value that the backend
+        cannot express (it is never dropped).
+
+        Both constructors take the same names for every preset value (sbx's ``TQC`` passes
+        ``top_quantiles_to_drop_per_net`` on to its policy, SB3's keeps it; both policies take ``net_arch``,
+        ``n_critics`` and ``n_quantiles``, both default to ReLU and tanh-squashed Gaussian actors). What sbx 0.28
+        cannot express: ``n_critics`` other than 2 (its TQC trains exactly two critics, ``qf1_state`` and
+        ``qf2_state``, while its policy accepts any ``n_critics`` and sizes the target quantiles by it, so another
+        value would train silently wrong), and an ``ent_coef`` other than ``"auto"``, ``"auto_<initial value>"``
+        or a float (it asserts a float).
+        """
+        kwargs = {
             "learning_rate": self.learning_rate,
             "buffer_size": self.buffer_size,
             "learning_starts": self.learning_starts,
@@ -63,6 +75,21 @@ class Preset:
                 "n_quantiles": self.n_quantiles,
             },
         }
+        if backend == "sb3":
+            return kwargs
+        if backend != "sbx":
+            raise ValueError(f"unknown backend {backend!r}; known backends: sb3, sbx")
+        problems = []
+        if self.n_critics != 2:
+            problems.append(f"n_critics={self.n_critics} (sbx's TQC trains exactly 2 critics)")
+        auto = isinstance(self.ent_coef, str) and (
+            self.ent_coef == "auto" or (self.ent_coef.startswith("auto_") and _is_float(self.ent_coef[5:]))
+        )
+        if not auto and type(self.ent_coef) is not float:
+            problems.append(f"ent_coef={self.ent_coef!r} (sbx takes 'auto', 'auto_<initial value>' or a float)")
+        if problems:
+            raise ValueError(f"preset {self.name!r} cannot be expressed by the sbx backend: {'; '.join(problems)}")
+        return kwargs
 
     def as_dict(self) -> dict[str, Any]:
         """All values, for run configurations."""
@@ -90,6 +117,14 @@ PAPER = Preset(
 SMALL = replace(PAPER, name="small", net_arch=(256, 256), batch_size=256, buffer_size=200_000)
 
 PRESETS: dict[str, Preset] = {preset.name: preset for preset in (PAPER, SMALL)}
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def get_preset(name: str) -> Preset:

@@ -18,6 +18,12 @@ _PACKAGES = (
     "gymnasium",
     "mujoco",
     "numpy",
+    # the sbx backend ("not installed" where it is not)
+    "sbx-rl",
+    "jax",
+    "jaxlib",
+    "flax",
+    "optax",
 )
 
 

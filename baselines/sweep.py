@@ -385,11 +385,14 @@ def _die_with_parent() -> Callable[[], None] | None:
     return lambda: prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
 
 
-def start_training(run: Run, device: str, threads: int) -> subprocess.Popen:
-    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads, appending its stdout
-    and stderr to ``run.log``."""
+def start_training(run: Run, device: str, threads: int, backend: str | None = None) -> subprocess.Popen:
+    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads (and ``--backend
+    backend`` if given: a resumed run of another backend then fails), appending its stdout and stderr to
+    ``run.log``."""
     command = [sys.executable, "-m", "baselines.commands.train", *run.train_args()]
     command += ["--device", device, "--torch-threads", str(threads), "--no-progress"]
+    if backend is not None:
+        command += ["--backend", backend]
     run.log.parent.mkdir(parents=True, exist_ok=True)
     with open(run.log, "a", encoding="utf-8") as log:
         log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} sweep: {' '.join(command)}\n")
@@ -431,7 +434,9 @@ class Progress:
         )
 
 
-def run_local(todo: Sequence[Run], jobs: int, device: str, progress: Progress) -> dict[Path, str]:
+def run_local(
+    todo: Sequence[Run], jobs: int, device: str, progress: Progress, backend: str | None = None
+) -> dict[Path, str]:
     """Train ``todo`` as subprocesses, ``jobs`` at a time, one thread each; ``{path: problem}`` of the failed."""
     pending = list(reversed(todo))
     running: dict[subprocess.Popen, Run] = {}
@@ -441,7 +446,7 @@ def run_local(todo: Sequence[Run], jobs: int, device: str, progress: Progress) -
         while pending or running:
             while pending and len(running) < jobs:
                 run = pending.pop()
-                running[start_training(run, device, threads=1)] = run
+                running[start_training(run, device, threads=1, backend=backend)] = run
             for process in [p for p in running if p.poll() is not None]:
                 run = running.pop(process)
                 if process.returncode == 0:
@@ -475,7 +480,7 @@ def _ray_trial(config: dict[str, Any]) -> dict[str, int]:
         return {"returncode": 0}
     if run.state == "conflict":
         return {"returncode": 2}
-    process = start_training(run, trial["device"], trial["threads"])
+    process = start_training(run, trial["device"], trial["threads"], trial.get("backend"))
     try:
         returncode = process.wait()
     finally:
@@ -502,7 +507,13 @@ def run_ray(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: 
     ray, tune = import_ray()
     threads = max(1, math.floor(args.cpus_per_trial))
     trials = [
-        {"path": str(run.path), "config": run.config.to_json(), "device": args.device, "threads": threads}
+        {
+            "path": str(run.path),
+            "config": run.config.to_json(),
+            "device": args.device,
+            "threads": threads,
+            "backend": args.backend,
+        }
         for run in todo
     ]
     ray.init(address=args.address, num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False)
@@ -588,6 +599,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--dry-run", action="store_true", help="print the runs, their states and the cost; train none"
     )
     parser.add_argument("--device", default="auto", help="torch device of the trainings (default auto)")
+    parser.add_argument(
+        "--backend",
+        choices=("sb3", "sbx"),
+        help="training backend of the runs, passed to ppb train (default: ppb train's, sb3; a run already "
+        "trained with another backend fails)",
+    )
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local (default) or ray")
     parser.add_argument(
         "--jobs",
@@ -655,7 +672,7 @@ def _sweep(args: argparse.Namespace) -> int:
     if todo and args.executor == "ray":
         failed.update(run_ray(todo, args, out, progress))
     elif todo:
-        failed.update(run_local(todo, _parallel(args), args.device, progress))
+        failed.update(run_local(todo, _parallel(args), args.device, progress, args.backend))
     return report(runs, failed)
 
 

@@ -7,15 +7,23 @@ episodes a checkpoint falls on an episode boundary of every env and resuming los
 run restores model, optimiser states, replay buffer, metrics rows and RNG states and starts fresh episodes
 (with env seeds derived from the step count, so they are new episodes, not replays of the first ones). A
 resumed run is therefore statistically, not bit-for-bit, the same as an uninterrupted one.
+
+Two backends train the same TQC + HER (the same HER replay buffers of :mod:`baselines.strategies`, the same
+callback, checkpoints and run directory): ``sb3`` (``sb3_contrib.TQC``, PyTorch; the default and the paper's
+reference) and ``sbx`` (``sbx.TQC``, Stable Baselines Jax, the optional ``sbx`` extra). A run records its
+backend in ``config.json`` (``"backend"``; a run without the key is an ``sb3`` run); resuming, ``ppb eval`` and
+the leaderboard's re-evaluation load the model with that backend's class.
 """
 
 from __future__ import annotations
 
+import os
 import pickle
 import random
 import shutil
 import sys
 import time
+import warnings
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -40,6 +48,7 @@ from baselines.strategies import get_strategy, load_plugins
 __all__ = [
     "BACKEND",
     "BACKENDS",
+    "DEFAULT_BACKEND",
     "CORRUPT_FILE_ERRORS",
     "TB_LOG_NAME",
     "Interrupted",
@@ -47,14 +56,19 @@ __all__ = [
     "checkpoint_step",
     "load_checkpoint",
     "load_policy",
+    "algorithm_class",
+    "limit_jax_threads",
     "resume",
+    "run_backend",
     "start",
 ]
 
 TB_LOG_NAME = "TQC"
-#: The training backend of this module, recorded in every run, and every backend a run may name.
-BACKEND = "sb3"
-BACKENDS = ("sb3",)
+#: The backend of new runs (``ppb train --backend``), and every backend a run may name. ``sb3`` stays the
+#: default (and the paper's reference) until the two are measured to be equivalent.
+DEFAULT_BACKEND = "sb3"
+BACKEND = DEFAULT_BACKEND  # the former name of DEFAULT_BACKEND
+BACKENDS = ("sb3", "sbx")
 Loaded = TypeVar("Loaded")
 #: Exceptions with which SB3 / pickle / zipfile report an unreadable model or replay-buffer file.
 CORRUPT_FILE_ERRORS = (
@@ -82,28 +96,95 @@ def checkpoint_step(run: RunDir) -> int | None:
     return None if checkpoint is None else int(checkpoint.name.removeprefix("step_"))
 
 
-def build_model(config: RunConfig, env: VecEnv, device: str, tensorboard_log: str | None) -> TQC:
-    """A new TQC agent for ``config`` (preset hyperparameters, strategy's HER buffer) on ``env``."""
+def algorithm_class(backend: str) -> type:
+    """The TQC class of ``backend``; :class:`UserError` for an unknown backend or a missing ``sbx``."""
+    if backend == "sb3":
+        return TQC
+    if backend == "sbx":
+        try:
+            from sbx import TQC as SbxTQC
+        except ImportError:
+            raise UserError('the sbx backend needs Stable Baselines Jax: pip install -e ".[sbx]"') from None
+        return SbxTQC
+    raise UserError(f"unknown backend {backend!r}; known backends: {', '.join(BACKENDS)}")
+
+
+def run_backend(run: RunDir) -> str:
+    """The backend the run in ``run`` was trained with (runs from before backends were recorded: ``sb3``)."""
+    return run.read_config_json().get("backend", DEFAULT_BACKEND)
+
+
+def limit_jax_threads(threads: int) -> dict[str, str]:
+    """Limit the CPU threads of XLA (the sbx backend) to ``threads``; to be called before jax's CPU backend
+    starts (at its first computation), since XLA reads these variables then. Importing jax before is fine (and
+    happens: with jax installed, panda_precision_bench's controller imports it through mink and qpsolvers).
+    Returns what it set.
+
+    * ``PJRT_NPROC``: the size of the PJRT CPU client's intra-op thread pool, which by default has one thread
+      per core. This is what limits jax 0.10 (measured: a jitted matmul loop uses 1.0 core with
+      ``PJRT_NPROC=1``, 2.0 cores without it on the 2-core machine).
+    * ``XLA_FLAGS=--xla_cpu_multi_thread_eigen=false`` (for one thread): Eigen's multi-threaded kernels off.
+      jax 0.10's CPU runtime accepts the flag but no longer threads through Eigen (measured: no effect alone),
+      older jaxlibs do; it is set for them. The often quoted ``intra_op_parallelism_threads=1`` is a TensorFlow
+      option, not an XLA flag, and is not set.
+    """
+    bridge = sys.modules.get("jax._src.xla_bridge")
+    if bridge is not None and getattr(bridge, "_backends", None):
+        warnings.warn("jax's backend has already started: its CPU thread count can no longer be set", stacklevel=2)
+    values = {"PJRT_NPROC": str(threads)}
+    if threads == 1:
+        flags = os.environ.get("XLA_FLAGS", "")
+        if "xla_cpu_multi_thread_eigen" not in flags:
+            flags = f"{flags} --xla_cpu_multi_thread_eigen=false".strip()
+        values["XLA_FLAGS"] = flags
+    os.environ.update(values)
+    return values
+
+
+def build_model(
+    config: RunConfig, env: VecEnv, device: str, tensorboard_log: str | None, backend: str = DEFAULT_BACKEND
+) -> TQC:
+    """A new TQC agent of ``backend`` for ``config`` (preset hyperparameters, strategy's HER buffer) on
+    ``env``; :class:`UserError` for a preset value the backend cannot express."""
     preset = get_preset(config.preset)
-    return TQC(
+    try:
+        kwargs = preset.tqc_kwargs(get_strategy(config.strategy), backend)
+    except ValueError as error:
+        raise UserError(str(error)) from None
+    return algorithm_class(backend)(
         "MultiInputPolicy",
         env,
         seed=config.seed,
-        device=device,
+        device=device,  # sbx accepts and ignores it: jax places arrays on its default device
         tensorboard_log=tensorboard_log,
         verbose=0,
-        **preset.tqc_kwargs(get_strategy(config.strategy)),
+        **kwargs,
     )
 
 
-def _rng_state() -> dict[str, Any]:
-    return {"numpy": np.random.get_state(), "torch": th.get_rng_state(), "python": random.getstate()}
+def _device(model: TQC, backend: str) -> str:
+    if backend == "sbx":
+        import jax
+
+        return f"jax:{jax.default_backend()}"
+    return str(model.device)
 
 
-def _set_rng_state(state: dict[str, Any]) -> None:
+def _rng_state(model: TQC) -> dict[str, Any]:
+    state = {"numpy": np.random.get_state(), "torch": th.get_rng_state(), "python": random.getstate()}
+    if hasattr(model, "key"):  # sbx: the jax PRNG key of the updates, which loading resets to the seed's
+        state["jax_key"] = np.asarray(model.key)
+    return state
+
+
+def _set_rng_state(state: dict[str, Any], model: TQC) -> None:
     np.random.set_state(state["numpy"])
     th.set_rng_state(state["torch"])
     random.setstate(state["python"])
+    if "jax_key" in state:
+        import jax.numpy as jnp
+
+        model.key = jnp.asarray(state["jax_key"])
 
 
 class _RunCallback(BaseCallback):
@@ -173,7 +254,7 @@ class _RunCallback(BaseCallback):
             self.model.save_replay_buffer(directory / "replay_buffer.pkl")
 
         state = {"num_timesteps": step, "rows": self.rows, "wall_time_s": self._wall_time()}
-        self.run.write_checkpoint(step, save, state, _rng_state())
+        self.run.write_checkpoint(step, save, state, _rng_state(self.model))
         if complete:
             _save_atomically(self.model, self.run.final_model)
         self.run.write_metrics(self.config, self.rows, complete=complete)
@@ -212,16 +293,22 @@ def _train_env(config: RunConfig) -> VecEnv:
     return make_goal_vec_env(config.env_id, config.n_envs, config.distance_threshold, config.rotation_threshold)
 
 
-def start(config: RunConfig, run: RunDir, device: str, progress: bool) -> None:
-    """Train a new run of ``config`` into the (new or empty) directory ``run``."""
+def start(config: RunConfig, run: RunDir, device: str, progress: bool, backend: str = DEFAULT_BACKEND) -> None:
+    """Train a new run of ``config`` with ``backend`` into the (new or empty) directory ``run``."""
     if run.path.exists() and any(run.path.iterdir()):
         raise UserError(
             f"{run.path} is not empty; pass --resume to continue the run in it, or choose another --out"
         )
     preset = get_preset(config.preset)
-    run.path.mkdir(parents=True, exist_ok=True)
     strategy = get_strategy(config.strategy)
-    model = build_model(config, _train_env(config), device, str(run.tensorboard))
+    try:
+        preset.tqc_kwargs(strategy, backend)  # a preset value the backend cannot express: before any file
+    except ValueError as error:
+        raise UserError(str(error)) from None
+    algorithm_class(backend)
+    run.path.mkdir(parents=True, exist_ok=True)
+    model = build_model(config, _train_env(config), device, str(run.tensorboard), backend)
+    threads = {"xla_flags": os.environ.get("XLA_FLAGS"), "pjrt_nproc": os.environ.get("PJRT_NPROC")}
     run.write_config(
         config,
         {
@@ -229,9 +316,9 @@ def start(config: RunConfig, run: RunDir, device: str, progress: bool) -> None:
             "strategy_class": strategy.class_path,
             "strategy_kwargs": dict(strategy.buffer_kwargs),
             **dynamics(config.env_id),
-            "backend": BACKEND,
-            "device": str(model.device),
-            "hardware": hardware(),
+            "backend": backend,
+            "device": _device(model, backend),
+            "hardware": {**hardware(), **(threads if backend == "sbx" else {})},
             "versions": package_versions(),
             "commit": git_commit(),
             "created": utc_now(),
@@ -248,11 +335,12 @@ def _load_file(path: Path, load: Callable[[], Loaded]) -> Loaded:
         raise UserError(f"{path} is corrupt or unreadable ({type(error).__name__}: {error})") from None
 
 
-def load_policy(path: Path, device: str = "auto") -> TQC:
-    """A saved agent for prediction only: its HER replay buffer (which would need an env) is replaced by a
-    one-transition plain buffer; :class:`UserError` if the file is corrupt."""
+def load_policy(path: Path, device: str = "auto", backend: str = DEFAULT_BACKEND) -> TQC:
+    """A saved agent of ``backend`` for prediction only: its HER replay buffer (which would need an env) is
+    replaced by a one-transition plain buffer; :class:`UserError` if the file is corrupt."""
+    algorithm = algorithm_class(backend)
     custom_objects = {"replay_buffer_class": DictReplayBuffer, "replay_buffer_kwargs": {}, "buffer_size": 1}
-    return _load_file(path, lambda: TQC.load(path, device=device, custom_objects=custom_objects))
+    return _load_file(path, lambda: algorithm.load(path, device=device, custom_objects=custom_objects))
 
 
 def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[str, Any]]:
@@ -262,8 +350,10 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
         raise UserError(f"{run.path} has no checkpoint to resume from")
     state, rng = run.read_checkpoint(checkpoint)
     model_file, buffer_file = checkpoint / "model.zip", checkpoint / "replay_buffer.pkl"
+    algorithm = algorithm_class(run_backend(run))
     model = _load_file(
-        model_file, lambda: TQC.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard))
+        model_file,
+        lambda: algorithm.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard)),
     )
     _load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
     if model.num_timesteps != state["num_timesteps"]:
@@ -271,7 +361,7 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
             f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
             f"state at step {state['num_timesteps']}"
         )
-    _set_rng_state(rng)
+    _set_rng_state(rng, model)
     return model, state
 
 
@@ -299,8 +389,9 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         raise UserError(str(error)) from None
     if run.latest_checkpoint() is None:  # killed before its first checkpoint: nothing to keep, start again
         _say(f"{run.path} has no checkpoint yet (stopped before its first one): starting the run again")
+        backend = run_backend(run)
         shutil.rmtree(run.path)
-        start(config, run, device, progress)
+        start(config, run, device, progress, backend)
         return config
     recorded = run.read_config_json().get("dynamics_fingerprint")
     today = dynamics(config.env_id)["dynamics_fingerprint"]

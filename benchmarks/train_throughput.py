@@ -1,7 +1,10 @@
 """Training throughput of each preset, and the sampling cost of ``next_future`` against ``future``.
 
-1. Training: for each preset, collect ``learning_starts`` random steps (untimed), then time ``--steps`` env
-   steps with training (one gradient step per env step) and report env steps per second.
+1. Training: for each preset and each backend (``--backends``: ``sb3``, PyTorch, and ``sbx``, Jax), collect
+   ``learning_starts`` random steps and ``--warmup`` training steps (untimed: sbx compiles its update there),
+   then time ``--steps`` env steps with training (one gradient step per env step) and report env steps per
+   second, side by side with the ``sbx / sb3`` ratio. ``--threads`` limits torch and XLA alike
+   (``baselines.training.limit_jax_threads``).
 2. Sampling: fill one HER buffer with random-policy transitions of ``--env``, share its storage with a buffer
    of each strategy, and time ``buffer.sample(batch)`` and goal selection alone (``_sample_goals``) in
    interleaved blocks; report medians and the ``next_future / future`` ratios (goal: within 5 %).
@@ -9,6 +12,8 @@
 Example::
 
     python benchmarks/train_throughput.py --env PandaPush-v0 --steps 200 --presets small,paper
+    python benchmarks/train_throughput.py --env PandaPush-v0 --steps 500 --presets small --backends sb3,sbx \
+        --skip-sampling
 """
 
 from __future__ import annotations
@@ -27,17 +32,24 @@ from sb3_contrib import TQC
 from baselines.envs import make_goal_vec_env, task_spec
 from baselines.presets import get_preset
 from baselines.strategies import get_strategy
+from baselines.training import algorithm_class, limit_jax_threads
 
 
-def training_throughput(env_id: str, preset_name: str, steps: int, device: str) -> dict[str, float]:
-    """Env steps per second while training (after ``learning_starts``) and while only collecting."""
+def training_throughput(
+    env_id: str, preset_name: str, steps: int, device: str, backend: str = "sb3", warmup: int = 0
+) -> dict[str, float]:
+    """Env steps per second of ``backend`` while training (after ``learning_starts``) and while only
+    collecting."""
     preset = get_preset(preset_name)
     spec = task_spec(env_id)
     env = make_goal_vec_env(env_id, 1, spec.distance_threshold, spec.rotation_threshold)
-    model = TQC("MultiInputPolicy", env, seed=0, device=device, **preset.tqc_kwargs(get_strategy("next_future")))
+    kwargs = preset.tqc_kwargs(get_strategy("next_future"), backend)
+    model = algorithm_class(backend)("MultiInputPolicy", env, seed=0, device=device, **kwargs)
     start = time.perf_counter()
     model.learn(preset.learning_starts)
     collect_rate = preset.learning_starts / (time.perf_counter() - start)
+    if warmup:  # the first gradient steps (jax's jit compilation), untimed
+        model.learn(warmup, reset_num_timesteps=False)
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     train_rate = steps / (time.perf_counter() - start)
@@ -114,28 +126,54 @@ def main() -> None:
     parser.add_argument("--env", default="PandaPush-v0", help="task id (default PandaPush-v0)")
     parser.add_argument("--presets", default="small,paper", help="comma-separated presets (default small,paper)")
     parser.add_argument("--steps", type=int, default=200, help="timed training env steps per preset (default 200)")
+    parser.add_argument(
+        "--warmup", type=int, default=20, help="untimed training steps before the timed ones (default 20)"
+    )
+    parser.add_argument(
+        "--backends", default="sb3,sbx", help="comma-separated training backends (default sb3,sbx)"
+    )
     parser.add_argument("--fill-steps", type=int, default=20_000, help="transitions in the sampled buffer")
     parser.add_argument("--batch-sizes", default="256,2048", help="comma-separated sample batch sizes")
     parser.add_argument("--blocks", type=int, default=60, help="interleaved timing blocks per strategy")
     parser.add_argument("--block", type=int, default=20, help="sample calls per block")
     parser.add_argument("--device", default="cpu", help="torch device for training (default cpu)")
-    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    parser.add_argument("--threads", type=int, default=1, help="torch and XLA CPU threads (default 1)")
     parser.add_argument("--skip-training", action="store_true", help="measure sampling only")
+    parser.add_argument("--skip-sampling", action="store_true", help="measure training only")
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
+    limit_jax_threads(args.threads)  # before jax's backend starts
+    backends = args.backends.split(",")
 
     report: dict[str, object] = {"env": args.env, "threads": args.threads, "device": args.device}
     if not args.skip_training:
         report["training"] = {}
         for preset in args.presets.split(","):
-            rates = training_throughput(args.env, preset, args.steps, args.device)
-            report["training"][preset] = rates
-            print(
-                f"preset {preset:>6}: {rates['train_steps_per_s']:8.1f} env steps/s training, "
-                f"{rates['collect_steps_per_s']:8.1f} env steps/s collecting ({args.env}, {args.device})",
-                flush=True,
-            )
+            report["training"][preset] = {}
+            for backend in backends:
+                rates = training_throughput(args.env, preset, args.steps, args.device, backend, args.warmup)
+                report["training"][preset][backend] = rates
+                print(
+                    f"preset {preset:>6} {backend}: {rates['train_steps_per_s']:8.1f} env steps/s training, "
+                    f"{rates['collect_steps_per_s']:8.1f} env steps/s collecting ({args.env}, {args.device}, "
+                    f"{args.threads} thread(s))",
+                    flush=True,
+                )
+            rates = report["training"][preset]
+            if "sb3" in rates and "sbx" in rates:
+                ratio = rates["sbx"]["train_steps_per_s"] / rates["sb3"]["train_steps_per_s"]
+                rates["sbx_over_sb3"] = ratio
+                print(
+                    f"preset {preset:>6}: training sb3 {rates['sb3']['train_steps_per_s']:.1f} vs sbx "
+                    f"{rates['sbx']['train_steps_per_s']:.1f} env steps/s: sbx / sb3 = {ratio:.2f}",
+                    flush=True,
+                )
+    if args.skip_sampling:
+        if args.json:
+            with open(args.json, "w", encoding="utf-8") as file:
+                json.dump(report, file, indent=2)
+        return
     batch_sizes = [int(size) for size in args.batch_sizes.split(",")]
     report["sampling"] = sampling_cost(args.env, args.fill_steps, batch_sizes, args.blocks, args.block)
     for row in report["sampling"]:

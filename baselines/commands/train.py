@@ -6,6 +6,7 @@ Example (``python -m baselines.commands.train`` is the same command)::
         --preset small --seed 0 --timesteps 10000 --out runs/reach_1cm_nf_s0
     ppb train --out runs/reach_1cm_nf_s0 --resume            # continue a killed run
     ppb train --out runs/reach_1cm_nf_s0 --resume --timesteps 20000   # extend it
+    ppb train --backend sbx --env PandaReach-v0 --timesteps 10000 --out runs/reach_sbx   # Stable Baselines Jax
 """
 
 from __future__ import annotations
@@ -80,12 +81,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="continue the run in --out from its last checkpoint (run flags default to the run's; "
         "--timesteps may extend it)",
     )
-    parser.add_argument("--device", default="auto", help="torch device: auto, cpu, cuda (default auto)")
+    parser.add_argument(
+        "--backend",
+        choices=("sb3", "sbx"),
+        help="training backend of a new run: sb3 (PyTorch, sb3_contrib.TQC) or sbx (Jax, sbx.TQC; the sbx "
+        "extra); default sb3; with --resume the run's own",
+    )
+    parser.add_argument(
+        "--device",
+        default="auto",
+        help="torch device: auto, cpu, cuda (default auto); the sbx backend uses jax's default device",
+    )
     parser.add_argument(
         "--torch-threads",
         type=positive_int,
         default=1,
-        help="torch CPU threads (default 1: trainings sharing a few cores slow down badly with more)",
+        help="CPU threads of torch, or of XLA with --backend sbx (default 1: trainings sharing a few cores slow "
+        "down badly with more)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -148,26 +160,37 @@ def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
     for key, value in given.items():
         if value is not None and value != config[key]:
             raise UserError(f"--resume: the run in {run_dir.path} has {key}={config[key]!r}, not {value!r}")
+    backend = run_dir.read_config_json().get("backend", "sb3")
+    if args.backend is not None and args.backend != backend:
+        raise UserError(f"--resume: the run in {run_dir.path} has backend={backend!r}, not {args.backend!r}")
 
 
 def _train(args: argparse.Namespace) -> int:
+    from baselines.rundir import RunDir
+
+    run_dir = RunDir(args.out)
+    if args.resume:
+        if not run_dir.exists():
+            raise UserError(f"--resume: {run_dir.path} holds no run (no config.json)")
+        _check_resume_flags(args, run_dir)
+        backend = run_dir.read_config_json().get("backend", "sb3")
+    else:
+        backend = args.backend or "sb3"
+
     import torch
 
     from baselines import training
-    from baselines.rundir import RunDir
 
     torch.set_num_threads(args.torch_threads)
+    if backend == "sbx":  # before jax's backend starts (at its first computation)
+        training.limit_jax_threads(args.torch_threads)
 
-    run_dir = RunDir(args.out)
     try:
         if args.resume:
-            if not run_dir.exists():
-                raise UserError(f"--resume: {run_dir.path} holds no run (no config.json)")
-            _check_resume_flags(args, run_dir)
             config = training.resume(run_dir, args.timesteps, args.device, progress=not args.no_progress)
         else:
             config = _new_config(args)
-            training.start(config, run_dir, args.device, progress=not args.no_progress)
+            training.start(config, run_dir, args.device, progress=not args.no_progress, backend=backend)
     except KeyboardInterrupt as interrupt:  # Ctrl-C: report on a line of its own, then exit as SIGINT would
         step = interrupt.step if isinstance(interrupt, training.Interrupted) else None
         print(_interrupted_report(args.out, run_dir, step), file=sys.stderr)

@@ -10,7 +10,10 @@ Environment variables choose what the entries contain (rl-zoo3 keys hyperparamet
 ``PPB_STRATEGY``  registered HER strategy (default ``next_future``), e.g. ``future``;
 ``PPB_PRESET``    preset of ``baselines.presets`` (default ``paper``: the paper's networks, days on a CPU;
                   ``small`` trains in minutes);
-``PPB_PLUGINS``   comma-separated modules or ``.py`` files registering extra strategies.
+``PPB_PLUGINS``   comma-separated modules or ``.py`` files registering extra strategies;
+``PPB_BACKEND``   ``sb3`` (the default, and the only one): rl-zoo3 builds its own ``ALGOS["tqc"]``, which is
+                  ``sb3_contrib.TQC``, and a hyperparameter file cannot change the class, so ``sbx`` is an error
+                  rather than an SB3 run under an SBX name; train SBX with ``ppb train --backend sbx``.
 
 Every entry trains for ``N_TIMESTEPS`` env steps unless rl-zoo3's ``-n`` says otherwise. Loading the file
 prints the preset, strategy and budget in use to stderr, since the defaults are the paper's full budget.
@@ -26,6 +29,13 @@ from baselines.presets import get_preset
 from baselines.strategies import get_strategy, load_plugins
 from panda_precision_bench.registry import TASKS
 
+BACKEND = os.environ.get("PPB_BACKEND", "sb3")
+if BACKEND != "sb3":
+    raise ValueError(
+        f"PPB_BACKEND={BACKEND!r}: rl-zoo3 cannot drive that backend with this file (it trains its own "
+        "ALGOS['tqc'], sb3_contrib.TQC, whatever the hyperparameters say); only PPB_BACKEND=sb3 works here. "
+        "Train Stable Baselines Jax with: ppb train --backend sbx ..."
+    )
 load_plugins(plugin for plugin in os.environ.get("PPB_PLUGINS", "").split(",") if plugin)
 _strategy = get_strategy(os.environ.get("PPB_STRATEGY", "next_future"))
 _preset = get_preset(os.environ.get("PPB_PRESET", "paper"))
@@ -51,7 +61,7 @@ hyperparams = {
         "n_timesteps": N_TIMESTEPS,
         "policy": "MultiInputPolicy",
         "monitor_kwargs": {"info_keywords": ("is_success",)},
-        **_preset.tqc_kwargs(_strategy),
+        **_preset.tqc_kwargs(_strategy, BACKEND),
     }
     for env_id in TASKS
 }

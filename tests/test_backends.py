@@ -1,0 +1,140 @@
+"""Training backends: the sbx backend (Stable Baselines Jax) end to end, and the presets' mapping to backends."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import importlib.util
+import json
+import pickle
+from dataclasses import replace
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from baselines import leaderboard, sweep, training
+from baselines.commands import evaluate, train
+from baselines.presets import SMALL
+from baselines.rundir import RunDir
+from baselines.strategies import get_strategy
+
+needs_sbx = pytest.mark.skipif(importlib.util.find_spec("sbx") is None, reason="sbx-rl is not installed")
+
+#: A tiny sbx run: 300 training steps past learning_starts (1000), 2 evaluation episodes.
+FLAGS = ["--backend", "sbx", "--env", "PandaReach-v0", "--strategy", "next_future", "--preset", "small",
+         "--eval-freq", "650", "--eval-episodes", "2", "--no-progress", "--device", "cpu"]  # fmt: skip
+
+
+def test_presets_map_to_each_backend_and_refuse_what_sbx_cannot_express() -> None:
+    strategy = get_strategy("next_future")
+    sb3, sbx = SMALL.tqc_kwargs(strategy, "sb3"), SMALL.tqc_kwargs(strategy, "sbx")
+    assert sb3 == sbx and sb3["policy_kwargs"] == {"net_arch": [256, 256], "n_critics": 2, "n_quantiles": 25}
+    assert replace(SMALL, n_critics=5).tqc_kwargs(strategy, "sb3")["policy_kwargs"]["n_critics"] == 5
+    with pytest.raises(ValueError, match=r"'small' cannot be expressed by the sbx backend: n_critics=5"):
+        replace(SMALL, n_critics=5).tqc_kwargs(strategy, "sbx")
+    with pytest.raises(ValueError, match=r"ent_coef='fixed'"):
+        replace(SMALL, ent_coef="fixed").tqc_kwargs(strategy, "sbx")
+    assert replace(SMALL, ent_coef="auto_0.1").tqc_kwargs(strategy, "sbx")["ent_coef"] == "auto_0.1"
+    with pytest.raises(ValueError, match="unknown backend 'tf'"):
+        SMALL.tqc_kwargs(strategy, "tf")
+
+
+def test_a_run_without_a_recorded_backend_is_an_sb3_run(tmp_path: Path) -> None:
+    run = RunDir(tmp_path)
+    run.config_file.write_text(json.dumps({"env_id": "PandaReach-v0"}))
+    assert training.run_backend(run) == "sb3"
+    assert "sbx" in training.BACKENDS and training.DEFAULT_BACKEND == "sb3"
+
+
+def test_sweep_passes_the_backend_to_train(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    commands = []
+    monkeypatch.setattr(sweep.subprocess, "Popen", lambda command, **kwargs: commands.append(command))
+    parser = argparse.ArgumentParser()
+    sweep.add_arguments(parser)
+    assert parser.parse_args(["--out", "x", "--backend", "sbx"]).backend == "sbx"
+    run = sweep.Run(tmp_path / "run", SimpleNamespace(timesteps=1000), "resume")
+    sweep.start_training(run, "cpu", 1, "sbx")
+    sweep.start_training(run, "cpu", 1)
+    assert commands[0][-2:] == ["--backend", "sbx"] and "--backend" not in commands[1]
+
+
+def test_rl_zoo_conf_refuses_the_sbx_backend(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PPB_BACKEND", "sbx")
+    conf = Path(training.__file__).parent / "hyperparams" / "tqc.py"
+    with pytest.raises(ValueError, match="rl-zoo3 cannot drive that backend"):
+        exec(conf.read_text(), {})
+
+
+@pytest.fixture(scope="module")
+def sbx_run(tmp_path_factory: pytest.TempPathFactory) -> RunDir:
+    """A finished sbx run of 1300 steps, extended with ``--resume --timesteps 1500``."""
+    out = tmp_path_factory.mktemp("sbx") / "run"
+    assert train.main([*FLAGS, "--timesteps", "1300", "--out", str(out)]) == 0
+    run = RunDir(out)
+    assert [row["timesteps"] for row in run.read_metrics()["evaluations"]] == [0, 650, 1300]
+    assert train.main(["--out", str(out), "--resume", "--timesteps", "1500", "--no-progress"]) == 0
+    return run
+
+
+@needs_sbx
+def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: RunDir, capsys) -> None:
+    run = sbx_run
+    config = run.read_config_json()
+    assert config["backend"] == "sbx" and config["device"] == "jax:cpu"
+    assert config["versions"]["sbx-rl"] != "not installed" and config["versions"]["jax"] != "not installed"
+    assert config["hardware"]["pjrt_nproc"] == "1"
+    assert config["resumes"][0]["at_timesteps"] == 1300
+    metrics = run.read_metrics()
+    assert metrics["complete"] and [row["timesteps"] for row in metrics["evaluations"]] == [0, 650, 1300, 1500]
+    assert list(run.tensorboard.rglob("events.out.tfevents.*"))
+
+    from sbx import TQC
+
+    assert isinstance(training.load_policy(run.final_model, backend="sbx"), TQC)
+    checkpoint = run.latest_checkpoint()
+    assert checkpoint.name == "step_0000001500"
+    with open(checkpoint / "rng.pkl", "rb") as file:
+        rng = pickle.load(file)
+    env = training._train_env(run.read_config())
+    model, state = training.load_checkpoint(run, env, "cpu")  # the jax key comes back, not the seed's
+    env.close()
+    assert isinstance(model, TQC) and state["num_timesteps"] == 1500 and model.replay_buffer.pos == 1500
+    assert np.array_equal(np.asarray(model.key), rng["jax_key"])
+
+    assert train.main(["--out", str(run.path), "--resume", "--backend", "sb3", "--no-progress"]) == 2
+    assert "has backend='sbx', not 'sb3'" in capsys.readouterr().err
+
+    assert evaluate.main([str(run.path), "--episodes", "2", "--thresholds", "0.05,0.01", "--device", "cpu"]) == 0
+    curve = json.loads((run.path / "precision_curve.json").read_text())
+    assert [row["episodes"] for row in curve["results"]] == [2, 2]
+
+
+@needs_sbx
+def test_sbx_evidence_is_accepted_by_the_leaderboard(sbx_run: RunDir, tmp_path: Path) -> None:
+    board = tmp_path / "board"
+    assert leaderboard.main(["--dir", str(board), "add", str(sbx_run.path), "--allow-dirty"]) == 0
+    with open(board / "results.csv", newline="") as file:
+        (row,) = list(csv.DictReader(file))
+    assert row["backend"] == "sbx" and row["seeds"] == "0"
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0  # re-evaluates the sbx final model
+
+
+@needs_sbx
+@pytest.mark.slow
+def test_next_future_sbx_learns_reach_at_5cm(tmp_path: Path) -> None:
+    """The ``small`` preset on the sbx backend learns PandaReach-v0 at a 5 cm threshold: trained to 3500 steps
+    (measured: seed 0 at 0.25 at step 3000 and 1.00 at 3500, 48 s of training on 2 CPU cores), extended once
+    to 4500 with ``--resume --timesteps`` if no evaluation reached 0.9 by then."""
+    out = tmp_path / "reach"
+    flags = ["--backend", "sbx", "--env", "PandaReach-v0", "--strategy", "next_future", "--distance-threshold",
+             "0.05", "--preset", "small", "--seed", "0", "--eval-freq", "500", "--eval-episodes", "20",
+             "--no-progress"]  # fmt: skip
+    for budget in (3500, 4500):
+        start = [] if budget == 3500 else ["--resume"]
+        assert train.main([*flags, *start, "--timesteps", str(budget), "--out", str(out)]) == 0
+        rows = RunDir(out).read_metrics()["evaluations"]
+        if max(row["success_rate"] for row in rows) >= 0.9:
+            break
+    assert max(row["success_rate"] for row in rows) >= 0.9, rows
