@@ -226,18 +226,31 @@ def comparisons(entries: Sequence[Entry]) -> list[dict[str, Any]]:
     return found
 
 
-def _aggregate_scores(entries: Sequence[Entry]) -> dict[str, np.ndarray]:
-    """Per strategy, the ``(runs, tasks)`` max-success matrix over the comparison groups that have every
-    strategy with the same number of seeds (rliable's matrices need equal runs per task)."""
-    groups = [g for g in _groups(entries).values() if len(g) > 1]
-    strategies = sorted(set.intersection(*(set(g) for g in groups))) if groups else []
-    scores: dict[str, list[np.ndarray]] = {strategy: [] for strategy in strategies}
-    for group in groups:
-        columns = [_maxima(group[strategy]) for strategy in strategies]
-        if len({len(column) for column in columns}) == 1:
-            for strategy, column in zip(strategies, columns, strict=True):
-                scores[strategy].append(column)
-    return {s: np.stack(c, axis=1) for s, c in scores.items() if c} if len(strategies) > 1 else {}
+def _aggregate_scores(entries: Sequence[Entry]) -> dict[str, dict[str, np.ndarray]]:
+    """Per ``"<preset>, <backend>"`` (never pooled), per strategy, the ``(runs, tasks)`` max-success matrix over
+    the comparison groups that have every strategy of that preset and backend with the same number of seeds
+    (rliable's matrices need equal runs per task)."""
+    pools: dict[str, list[dict[str, Entry]]] = defaultdict(list)
+    for group in _groups(entries).values():
+        if len(group) > 1:
+            key = next(iter(group.values())).key
+            pools[f"{key['preset']}, {key['backend']}"].append(group)
+    aggregated = {}
+    for pool, groups in sorted(pools.items()):
+        strategies = sorted(set.intersection(*(set(g) for g in groups)))
+        scores: dict[str, list[np.ndarray]] = {strategy: [] for strategy in strategies}
+        for group in groups:
+            columns = [_maxima(group[strategy]) for strategy in strategies]
+            if len({len(column) for column in columns}) == 1:
+                for strategy, column in zip(strategies, columns, strict=True):
+                    scores[strategy].append(column)
+        if len(strategies) > 1 and all(scores.values()):
+            aggregated[pool] = {s: np.stack(c, axis=1) for s, c in scores.items()}
+    return aggregated
+
+
+def _profile_name(pool: str) -> str:
+    return "performance_profiles_" + pool.replace(", ", "_") + ".png"
 
 
 # -- README and figures -------------------------------------------------------------------------------------
@@ -312,12 +325,17 @@ def render_readme(
     if aggregate:
         lines += [
             "",
-            "Aggregate over tasks (IQM of max success over all runs of the comparisons that have every strategy):",
+            "Aggregate over tasks, per preset and backend (never pooled): IQM of max success over all runs of the",
+            "comparisons that have every strategy:",
             "",
-            "| strategy | IQM of max success [95% CI] |",
-            "|---|---|",
+            "| preset, backend | strategy | IQM of max success [95% CI] |",
+            "|---|---|---|",
         ]
-        lines += [f"| {name} | {_interval_text(*values)} |" for name, values in sorted(aggregate.items())]
+        lines += [
+            f"| {pool} | {name} | {_interval_text(*values)} |"
+            for pool, by_strategy in aggregate.items()
+            for name, values in sorted(by_strategy.items())
+        ]
     if figures:
         lines += ["", "Figures (learning curves: seed mean ± 1 std, from the evidence):", ""]
         lines += [f"![{Path(name).stem}](figures/{name})" for name in figures]
@@ -332,7 +350,7 @@ class _Outputs:
     problems: list[str]
     csv_text: str
     readme: str
-    scores: dict[str, np.ndarray]
+    scores: dict[str, dict[str, np.ndarray]]
     figures: list[str]
 
 
@@ -342,9 +360,9 @@ def _outputs(board: Path) -> _Outputs:
     entries, problems = read_entries(board / "evidence")
     rows = rows_from_entries(entries)
     scores = _aggregate_scores(entries)
-    aggregate = aggregate_iqm(scores) if scores else {}
+    aggregate = {pool: aggregate_iqm(by_strategy) for pool, by_strategy in scores.items()}
     figures = [f"{_group_slug(group)}.png" for group in _groups(entries).values()]
-    figures += ["performance_profiles.png"] if scores else []
+    figures += [_profile_name(pool) for pool in scores]
     readme = render_readme(rows, comparisons(entries), aggregate, figures)
     return _Outputs(entries, problems, _csv_text(rows), readme, scores, figures)
 
@@ -364,8 +382,8 @@ def _plot_figures(board: Path, entries: Sequence[Entry], scores: dict) -> None:
         key = next(iter(group.values())).key
         title = f"{key['env_id']} at {_thresholds(key)} [{key['preset']}, {key['backend']}]"
         plot_curve_panel(lines, title, figures / f"{_group_slug(group)}.png")
-    if scores:
-        plot_performance_profiles(scores, figures / "performance_profiles.png", "max success rate tau")
+    for pool, by_strategy in scores.items():
+        plot_performance_profiles(by_strategy, figures / _profile_name(pool), f"max success rate tau ({pool})")
 
 
 def render_outputs(board: Path) -> None:

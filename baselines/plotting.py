@@ -47,20 +47,24 @@ def _save(figure, out: Path) -> None:
 
 
 def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "success_rate") -> None:
-    """One panel per (env, thresholds); in each, one line per (strategy, preset): the mean ``metric`` over the
-    runs' seeds against env steps, with a band of one (population) standard deviation."""
+    """One panel per (env, thresholds); in each, one line per (strategy, preset, backend): the mean ``metric``
+    over the runs' seeds against env steps, with a band of one (population) standard deviation."""
+    from baselines.training import run_backend
+
     panels: dict[tuple, dict[tuple, list[RunDir]]] = defaultdict(lambda: defaultdict(list))
     for run in runs:
         config = run.read_config()
         panel = (config.env_id, config.distance_threshold, config.rotation_threshold)
-        panels[panel][(config.strategy, config.preset)].append(run)
+        panels[panel][(config.strategy, config.preset, run_backend(run))].append(run)
     figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), squeeze=False)
     for axis, ((env_id, distance, rotation), groups) in zip(axes[0], sorted(panels.items()), strict=True):
         lines = {
-            f"{strategy} [{preset}] ({len(members)} seeds)": [run.learning_curve(metric) for run in members]
-            for (strategy, preset), members in sorted(groups.items())
+            f"{strategy} [{preset}, {backend}] ({len(members)} seeds)": [
+                run.learning_curve(metric) for run in members
+            ]
+            for (strategy, preset, backend), members in sorted(groups.items())
         }
-        presets = ", ".join(sorted({preset for _, preset in groups}))
+        presets = ", ".join(sorted({preset for _, preset, _ in groups}))
         title = f"{env_id} at {_thresholds(distance, rotation)} [preset {presets}]"
         _draw_curves(axis, lines, title, metric.replace("_", " "))
     _save(figure, out)

@@ -228,7 +228,8 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
     best = [max(e["success_rate"] for e in run.read_metrics()["evaluations"]) for run in (other, future)]
     expected = 1.0 if best[0] > best[1] else 0.5 if best[0] == best[1] else 0.0  # one run each
     assert f"| next_future | {expected:.2f} [{expected:.2f}, {expected:.2f}] |" in readme
-    assert "performance_profiles.png" in readme and (board / "figures" / "performance_profiles.png").exists()
+    profile = "performance_profiles_small_sb3.png"  # one per preset and backend, never pooled
+    assert profile in readme and (board / "figures" / profile).exists()
 
 
 PLUGIN = '''
