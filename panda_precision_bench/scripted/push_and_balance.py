@@ -28,6 +28,12 @@ class PushAndBalanceOracle(Oracle):
     tip it onto the slope and slide it up. Near the goal each step moves the hand by a share of the cube's
     remaining distance up the slope, so that at the goal the hand stands still, pressing the cube: the pads'
     grip and the slope's friction hold it.
+
+    Its main failure since the hand follows each step within the control period: while the cube tips onto
+    the slope the hand climbs further than the cube, the vertical pads end up on the cube's top face, and
+    pushing from there rolls the cube over its front-bottom edge (traced on seed 0: tilt 41 then 135
+    degrees). A climb that follows the cube's tilt (public through ``env.task.cube.quaternion``), keeping
+    the pads below the cube's top-rear edge, is the likely fix; not done.
     """
 
     push_height = CUBE_HALF_SIZE
