@@ -46,7 +46,6 @@ from baselines.rundir import RunConfig, RunDir
 from baselines.strategies import get_strategy, load_plugins
 
 __all__ = [
-    "BACKEND",
     "BACKENDS",
     "DEFAULT_BACKEND",
     "CORRUPT_FILE_ERRORS",
@@ -67,7 +66,6 @@ TB_LOG_NAME = "TQC"
 #: The backend of new runs (``ppb train --backend``), and every backend a run may name. ``sb3`` stays the
 #: default (and the paper's reference) until the two are measured to be equivalent.
 DEFAULT_BACKEND = "sb3"
-BACKEND = DEFAULT_BACKEND  # the former name of DEFAULT_BACKEND
 BACKENDS = ("sb3", "sbx")
 Loaded = TypeVar("Loaded")
 #: Exceptions with which SB3 / pickle / zipfile report an unreadable model or replay-buffer file.

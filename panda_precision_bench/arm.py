@@ -123,24 +123,15 @@ class PandaArm:
         self._finger_index, self._yaw_index = layout.finger_index, layout.yaw_index
         self._finger_observation_index = layout.finger_observation_index
         self._yaw_observation_index = layout.yaw_observation_index
+        self._observation_size = layout.observation_size  # read every step by the env
 
     @property
     def action_size(self) -> int:
         return self.layout.action_size
 
     @property
-    def finger_observation_index(self) -> int | None:
-        """Index of the finger opening in the observation, ``None`` with the gripper blocked."""
-        return None if self.block_gripper else _TCP_STATE_SIZE
-
-    @property
-    def yaw_observation_index(self) -> int | None:
-        """Index of the hand yaw in the observation, ``None`` without yaw control."""
-        return _TCP_STATE_SIZE + (not self.block_gripper) if self.ee_yaw_control else None
-
-    @property
     def observation_size(self) -> int:
-        return self.layout.observation_size
+        return self._observation_size
 
     def reset(self) -> None:
         """Put the arm at rest at :data:`HOME_ARM_QPOS`, the fingers open (closed with a blocked gripper), and
