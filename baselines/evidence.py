@@ -298,6 +298,7 @@ class Entry:
     seeds: tuple[dict[str, Any], ...]
     spec: str
     success_level: float
+    allow_dirty: bool = False  # added with --allow-dirty: its seeds may come from a dirty or unknown commit
 
     @property
     def key(self) -> dict[str, Any]:
@@ -345,14 +346,19 @@ def read_entries(evidence_dir: Path) -> tuple[list[Entry], list[str]]:
         if entry_name(keys[0]) != directory.name:
             problems.append(f"{directory}: its seeds' configuration names the entry {entry_name(keys[0])}")
         docs.sort(key=lambda doc: doc["config"]["seed"])
-        entries.append(Entry(directory.name, tuple(docs), meta["spec"], float(level)))
+        allow_dirty = bool(meta.get("allow_dirty", False))
+        entries.append(Entry(directory.name, tuple(docs), meta["spec"], float(level), allow_dirty))
     return entries, problems
 
 
-def write_entry(evidence_dir: Path, docs: Sequence[dict[str, Any]], spec: str, success_level: float) -> Path:
-    """Write the seed files ``docs`` of one entry (adding to its existing seeds) and its ``entry.json``."""
+def write_entry(
+    evidence_dir: Path, docs: Sequence[dict[str, Any]], spec: str, success_level: float, allow_dirty: bool
+) -> Path:
+    """Write the seed files ``docs`` of one entry (adding to its existing seeds) and its ``entry.json``
+    (``allow_dirty`` is recorded only where set)."""
     directory = evidence_dir / entry_name(entry_key(docs[0]))
     for doc in docs:
         atomic_write_json(directory / f"seed{doc['config']['seed']}.json", doc)
-    atomic_write_json(directory / "entry.json", {"spec": spec, "success_level": success_level})
+    meta = {"spec": spec, "success_level": success_level, **({"allow_dirty": True} if allow_dirty else {})}
+    atomic_write_json(directory / "entry.json", meta)
     return directory

@@ -418,8 +418,7 @@ def verify(board: Path) -> tuple[list[str], list[str]]:
             problems.append(f"{board / 'figures' / name}: missing (run `render`)")
     for entry in entries:
         commits = {doc["provenance"]["commit"] for doc in entry.seeds}
-        meta = json.loads((board / "evidence" / entry.name / "entry.json").read_text(encoding="utf-8"))
-        if any(_is_dirty(commit) for commit in commits) and not meta.get("allow_dirty"):
+        if any(_is_dirty(commit) for commit in commits) and not entry.allow_dirty:
             problems.append(f"{entry.name}: dirty or unknown commit {sorted(commits)} without allow_dirty")
     today = _today_fingerprints(entries)
     stale = [
@@ -611,11 +610,9 @@ def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float |
                 f"entry {existing.name} has spec {existing.spec!r} and level {existing.success_level}; "
                 "add its other seeds with the same --spec and --level"
             )
-    directory = write_entry(board / "evidence", docs, spec[0] if spec else "", level)
-    if allow_dirty:
-        meta_file = directory / "entry.json"
-        meta = json.loads(meta_file.read_text(encoding="utf-8"))
-        atomic_write_text(meta_file, json.dumps({**meta, "allow_dirty": True}, indent=2) + "\n")
+    # An entry that once took a dirty seed keeps the mark when clean seeds join it.
+    dirty = allow_dirty or (existing is not None and existing.allow_dirty)
+    directory = write_entry(board / "evidence", docs, spec[0] if spec else "", level, dirty)
     render_outputs(board)
     return next(entry for entry in read_entries(board / "evidence")[0] if entry.name == directory.name)
 

@@ -126,6 +126,10 @@ def test_add_rejects_faked_incomplete_and_out_of_range_runs(
     assert _add(board, str(dirty.path), "--allow-dirty") == 0  # allowed, then marked
     assert _rows(board)[0]["dirty"] == "yes" and "(dirty)" in (board / "README.md").read_text()
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
+    # A clean seed joining the entry keeps its mark: the dirty seed is still in it.
+    assert _add(board, str(_copy(trained, "seed1", tmp_path / "clean").path)) == 0
+    assert _rows(board)[0]["seeds"] == "0 1" and _rows(board)[0]["dirty"] == "yes"
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
 
 def test_add_re_evaluates_the_final_model_and_rejects_claims_it_does_not_reproduce(
