@@ -10,6 +10,12 @@
 ``small``
     The same algorithm scaled down to train in minutes on 2 CPU cores: 2 x 256 networks, batch size 256,
     replay buffer 2e5; every other value as in ``paper``.
+``push_cpu``
+    The CPU-sized preset for the push family: ``small``'s 2 x 256 networks with batch size 1024 and
+    discount 0.95, replay buffer 1e6. ``small`` did not learn PandaPush-v0 at 5 cm in 100k steps (at most
+    0.05 success with gamma 0.99, 0.25 with 0.95; sbx, seed 0); batch 1024 with gamma 0.95 reached 0.45-0.5
+    at 60-70k steps. Gamma 0.95 is RL Baselines3 Zoo's value for the panda-gym tasks (the paper states 0.99).
+    Every other value as in ``paper``.
 """
 
 from __future__ import annotations
@@ -116,7 +122,10 @@ PAPER = Preset(
 #: The same algorithm scaled down to train on 2 CPU cores.
 SMALL = replace(PAPER, name="small", net_arch=(256, 256), batch_size=256, buffer_size=200_000)
 
-PRESETS: dict[str, Preset] = {preset.name: preset for preset in (PAPER, SMALL)}
+#: ``small``'s networks with a larger batch and rl-zoo3's discount: what learns Push on a CPU.
+PUSH_CPU = replace(SMALL, name="push_cpu", batch_size=1024, buffer_size=1_000_000, gamma=0.95)
+
+PRESETS: dict[str, Preset] = {preset.name: preset for preset in (PAPER, SMALL, PUSH_CPU)}
 
 
 def _is_float(text: str) -> bool:
