@@ -54,10 +54,15 @@ from types import MappingProxyType
 from typing import Any, TypeVar
 
 import numpy as np
+import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
+
+from baselines.curriculum import CurriculumSelection
+from baselines.prioritisation import EnergyPrioritisation
 
 __all__ = [
     "FutureHerReplayBuffer",
@@ -116,6 +121,76 @@ class FutureHerReplayBuffer(HerReplayBuffer):
         )
         self.exclude_next = exclude_next
 
+    # --- plug-in point (a): which stored transitions a minibatch draws -------------------------------------
+
+    def _sample_transitions(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Buffer and env indices of ``n`` stored transitions of finished episodes, drawn uniformly (SB3's
+        draw, with its random-number consumption); the first ones are relabelled, the rest stay real."""
+        is_valid = self.ep_length > 0
+        if not np.any(is_valid):
+            raise RuntimeError(
+                "Unable to sample before the end of the first episode: choose learning_starts greater than "
+                "the maximum number of timesteps in an episode."
+            )
+        chosen = np.random.choice(np.flatnonzero(is_valid), size=n, replace=True)
+        return np.unravel_index(chosen, is_valid.shape)
+
+    def _episode_stored(self, episode_indices: np.ndarray, env_index: int) -> None:
+        """Called once when an episode of env ``env_index`` ends, with the buffer indices of its transitions
+        in order (they wrap around the ring buffer); for per-episode bookkeeping such as priorities."""
+
+    def _compute_episode_length(self, env_idx: int) -> None:
+        start = self._current_ep_start[env_idx]
+        super()._compute_episode_length(env_idx)
+        length = self.ep_length[start, env_idx]
+        if length:
+            self._episode_stored((start + np.arange(length)) % self.buffer_size, env_idx)
+
+    # --- plug-in point (c): the relabelled part chosen from a larger pool of candidates -------------------
+
+    def _candidate_count(self, n_relabelled: int) -> int:
+        """How many relabelled candidates to build for a relabelled part of ``n_relabelled`` samples."""
+        return n_relabelled
+
+    def _select_relabelled(
+        self, candidates: DictReplayBufferSamples, batch_indices: np.ndarray, env_indices: np.ndarray, n: int
+    ) -> np.ndarray:
+        """Indices of the ``n`` candidates (relabelled samples of the transitions at ``batch_indices``,
+        ``env_indices``) that make the relabelled part; called only when there are more candidates than
+        ``n``."""
+        raise NotImplementedError(f"{type(self).__name__} builds extra candidates but selects none")
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
+        """A minibatch of ``batch_size``: real samples first, then ``int(her_ratio * batch_size)`` relabelled
+        ones, composed from the plug-in points (a) ``_sample_transitions``, (b) ``_goal_positions`` (through
+        SB3's ``_get_virtual_samples``) and (c) ``_candidate_count`` / ``_select_relabelled``. With the
+        defaults it is SB3's ``sample`` draw for draw."""
+        n_relabelled = int(self.her_ratio * batch_size)
+        n_candidates = self._candidate_count(n_relabelled)
+        if n_candidates < n_relabelled:
+            raise ValueError(f"_candidate_count({n_relabelled}) = {n_candidates} is fewer than needed")
+        batch_indices, env_indices = self._sample_transitions(n_candidates + batch_size - n_relabelled)
+        pool = slice(0, n_candidates)
+        real = self._get_real_samples(batch_indices[n_candidates:], env_indices[n_candidates:], env)
+        relabelled = self._get_virtual_samples(batch_indices[pool], env_indices[pool], env)
+        if n_candidates > n_relabelled:
+            keep = self._select_relabelled(relabelled, batch_indices[pool], env_indices[pool], n_relabelled)
+            relabelled = _take(relabelled, th.as_tensor(np.asarray(keep), device=relabelled.actions.device))
+        return DictReplayBufferSamples(
+            observations={
+                key: th.cat((real.observations[key], relabelled.observations[key])) for key in real.observations
+            },
+            actions=th.cat((real.actions, relabelled.actions)),
+            next_observations={
+                key: th.cat((real.next_observations[key], relabelled.next_observations[key]))
+                for key in real.next_observations
+            },
+            dones=th.cat((real.dones, relabelled.dones)),
+            rewards=th.cat((real.rewards, relabelled.rewards)),
+        )
+
+    # --- plug-in point (b): the goal positions -----------------------------------------------------------
+
     def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         """Return one relabelled goal per sampled transition (``next_achieved_goal`` at the chosen position)."""
         ep_start = self.ep_start[batch_indices, env_indices]
@@ -149,6 +224,33 @@ class NextFutureHerReplayBuffer(FutureHerReplayBuffer):
         positions = super()._goal_positions(current, ep_length)
         use_next = np.random.random_sample(positions.shape) < 1.0 / self.n_sampled_goal
         return np.where(use_next, current, positions)
+
+
+def _take(samples: DictReplayBufferSamples, keep: th.Tensor) -> DictReplayBufferSamples:
+    """The samples at positions ``keep``."""
+    return DictReplayBufferSamples(
+        observations={key: value[keep] for key, value in samples.observations.items()},
+        actions=samples.actions[keep],
+        next_observations={key: value[keep] for key, value in samples.next_observations.items()},
+        dones=samples.dones[keep],
+        rewards=samples.rewards[keep],
+    )
+
+
+class EbpFutureHerReplayBuffer(EnergyPrioritisation, FutureHerReplayBuffer):
+    """``future`` goals, episodes drawn by trajectory energy (EBP)."""
+
+
+class EbpNextFutureHerReplayBuffer(EnergyPrioritisation, NextFutureHerReplayBuffer):
+    """``next_future`` goals, episodes drawn by trajectory energy (EBP)."""
+
+
+class CherFutureHerReplayBuffer(CurriculumSelection, FutureHerReplayBuffer):
+    """``future`` candidates, the relabelled part selected for diversity and proximity (CHER)."""
+
+
+class CherNextFutureHerReplayBuffer(CurriculumSelection, NextFutureHerReplayBuffer):
+    """``next_future`` candidates, the relabelled part selected for diversity and proximity (CHER)."""
 
 
 Buffer = TypeVar("Buffer", bound=type[HerReplayBuffer])
@@ -249,3 +351,7 @@ register_strategy("future")(FutureHerReplayBuffer)
 register_strategy("future_exclude_next", exclude_next=True)(FutureHerReplayBuffer)
 register_strategy("next_future")(NextFutureHerReplayBuffer)
 register_strategy("next_future_exclude_next", exclude_next=True)(NextFutureHerReplayBuffer)
+register_strategy("ebp_future")(EbpFutureHerReplayBuffer)
+register_strategy("ebp_next_future")(EbpNextFutureHerReplayBuffer)
+register_strategy("cher_future")(CherFutureHerReplayBuffer)
+register_strategy("cher_next_future")(CherNextFutureHerReplayBuffer)

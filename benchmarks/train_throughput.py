@@ -6,8 +6,9 @@
    second, side by side with the ``sbx / sb3`` ratio. ``--threads`` limits torch and XLA alike
    (``baselines.training.limit_jax_threads``).
 2. Sampling: fill one HER buffer with random-policy transitions of ``--env``, share its storage with a buffer
-   of each strategy, and time ``buffer.sample(batch)`` and goal selection alone (``_sample_goals``) in
-   interleaved blocks; report medians and the ``next_future / future`` ratios (goal: within 5 %).
+   of each strategy of ``--strategies``, and time ``buffer.sample(batch)`` and goal selection alone
+   (``_sample_goals``) in interleaved blocks; report medians and the ratios to the first strategy (``future``).
+   Goals: ``next_future`` within 1.05x, EBP within 1.2x, CHER within 3x.
 
 Example::
 
@@ -70,24 +71,44 @@ def _interleaved_medians(calls: dict[tuple[str, str], Callable[[], object]], blo
     return {key: statistics.median(values) for key, values in times.items()}
 
 
-def sampling_cost(env_id: str, fill_steps: int, batch_sizes: list[int], blocks: int, block: int) -> list[dict]:
-    """Median seconds per ``sample(batch)`` and per ``_sample_goals`` for ``future`` and ``next_future`` on
-    the same stored transitions, measured in alternating blocks."""
+#: What a filled HER buffer stores; copied from one buffer into the others so that all sample the same data.
+STORAGE = (
+    "observations",
+    "next_observations",
+    "actions",
+    "rewards",
+    "dones",
+    "timeouts",
+    "ep_start",
+    "ep_length",
+    "_current_ep_start",
+    "pos",
+    "full",
+)
+
+
+def sampling_cost(
+    env_id: str, fill_steps: int, batch_sizes: list[int], blocks: int, block: int, names: list[str]
+) -> list[dict]:
+    """Median seconds per ``sample(batch)`` and per ``_sample_goals`` for each strategy of ``names`` (the
+    first is the reference of the ratios) on the same stored transitions, measured in alternating blocks.
+    Each buffer's per-episode bookkeeping (``_episode_stored``) is replayed over the copied episodes."""
     spec = task_spec(env_id)
     env = make_goal_vec_env(env_id, 1, spec.distance_threshold, spec.rotation_threshold)
-    strategies = {name: get_strategy(name) for name in ("future", "next_future")}
+    strategies = {name: get_strategy(name) for name in names}
     filler = TQC(
         "MultiInputPolicy",
         env,
         buffer_size=fill_steps,
         learning_starts=10**9,
-        replay_buffer_class=strategies["future"].buffer_class,
-        replay_buffer_kwargs=strategies["future"].replay_buffer_kwargs(4),
+        replay_buffer_class=get_strategy("future").buffer_class,
+        replay_buffer_kwargs=get_strategy("future").replay_buffer_kwargs(4),
         policy_kwargs={"net_arch": [16]},
         seed=0,
         device="cpu",
     )
     filler.learn(fill_steps)
+    stored = filler.replay_buffer
     buffers = {}
     for name, strategy in strategies.items():
         buffer = strategy.buffer_class(
@@ -98,25 +119,29 @@ def sampling_cost(env_id: str, fill_steps: int, batch_sizes: list[int], blocks: 
             device="cpu",
             **strategy.replay_buffer_kwargs(4),
         )
-        buffer.__dict__.update({k: v for k, v in filler.replay_buffer.__dict__.items() if k != "exclude_next"})
+        buffer.__dict__.update({key: getattr(stored, key) for key in STORAGE})
+        for index in np.flatnonzero(
+            (stored.ep_length[:, 0] > 0) & (stored.ep_start[:, 0] == np.arange(fill_steps))
+        ):
+            buffer._episode_stored((index + np.arange(stored.ep_length[index, 0])) % fill_steps, 0)
         buffers[name] = buffer
+    reference = names[0]
     results = []
     for batch in batch_sizes:
-        indices = np.random.randint(0, fill_steps, size=int(buffers["future"].her_ratio * batch))
+        indices = np.random.randint(0, fill_steps, size=int(buffers[reference].her_ratio * batch))
         env_indices = np.zeros_like(indices)
         calls = {}
         for name, buffer in buffers.items():
             calls[(name, "sample")] = functools.partial(buffer.sample, batch)
             calls[(name, "goals")] = functools.partial(buffer._sample_goals, indices, env_indices)
         medians = _interleaved_medians(calls, blocks, block)
-        results.append(
-            {
-                "batch_size": batch,
-                **{f"{name}_{what}_us": 1e6 * value for (name, what), value in medians.items()},
-                "sample_ratio": medians[("next_future", "sample")] / medians[("future", "sample")],
-                "goals_ratio": medians[("next_future", "goals")] / medians[("future", "goals")],
-            }
-        )
+        row: dict[str, float] = {"batch_size": batch}
+        for name in names:
+            row[f"{name}_sample_us"] = 1e6 * medians[(name, "sample")]
+            row[f"{name}_goals_us"] = 1e6 * medians[(name, "goals")]
+            row[f"{name}_sample_ratio"] = medians[(name, "sample")] / medians[(reference, "sample")]
+            row[f"{name}_goals_ratio"] = medians[(name, "goals")] / medians[(reference, "goals")]
+        results.append(row)
     env.close()
     return results
 
@@ -134,6 +159,11 @@ def main() -> None:
     )
     parser.add_argument("--fill-steps", type=int, default=20_000, help="transitions in the sampled buffer")
     parser.add_argument("--batch-sizes", default="256,2048", help="comma-separated sample batch sizes")
+    parser.add_argument(
+        "--strategies",
+        default="future,next_future,ebp_future,ebp_next_future,cher_future,cher_next_future",
+        help="comma-separated strategies whose sample() is timed; the first is the reference of the ratios",
+    )
     parser.add_argument("--blocks", type=int, default=60, help="interleaved timing blocks per strategy")
     parser.add_argument("--block", type=int, default=20, help="sample calls per block")
     parser.add_argument("--device", default="cpu", help="torch device for training (default cpu)")
@@ -175,14 +205,15 @@ def main() -> None:
                 json.dump(report, file, indent=2)
         return
     batch_sizes = [int(size) for size in args.batch_sizes.split(",")]
-    report["sampling"] = sampling_cost(args.env, args.fill_steps, batch_sizes, args.blocks, args.block)
+    names = args.strategies.split(",")
+    report["sampling"] = sampling_cost(args.env, args.fill_steps, batch_sizes, args.blocks, args.block, names)
     for row in report["sampling"]:
-        print(
-            f"batch {row['batch_size']:>5}: sample() future {row['future_sample_us']:8.1f} us, "
-            f"next_future {row['next_future_sample_us']:8.1f} us, ratio {row['sample_ratio']:.3f}; "
-            f"goal selection future {row['future_goals_us']:7.1f} us, "
-            f"next_future {row['next_future_goals_us']:7.1f} us, ratio {row['goals_ratio']:.3f}"
-        )
+        for name in names:
+            print(
+                f"batch {row['batch_size']:>5} {name:>16}: sample() {row[f'{name}_sample_us']:9.1f} us "
+                f"({row[f'{name}_sample_ratio']:.2f}x {names[0]}), goal selection "
+                f"{row[f'{name}_goals_us']:7.1f} us ({row[f'{name}_goals_ratio']:.2f}x)"
+            )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as file:
             json.dump(report, file, indent=2)

@@ -67,6 +67,16 @@ class GoalLayout:
     def size(self) -> int:
         return 3 * self.n_positions + (4 if self.has_orientation else 0)
 
+    @classmethod
+    def for_size(cls, size: int) -> GoalLayout:
+        """The layout of a goal vector of ``size`` entries (unique: positions come in threes, an orientation
+        adds 4); ``ValueError`` for a size no layout has."""
+        has_orientation = size % 3 == 1
+        n_positions = (size - 4) // 3 if has_orientation else size // 3
+        if size % 3 == 2 or n_positions < 1:
+            raise ValueError(f"no goal layout has {size} entries (3 per position, plus 4 for an orientation)")
+        return cls(n_positions, has_orientation)
+
     def position_distance(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
         """Largest Euclidean distance over the goal's positions (each object must be within threshold)."""
         n = 3 * self.n_positions

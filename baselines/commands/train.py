@@ -46,7 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``train`` flags to ``parser``."""
     parser.add_argument("--env", dest="env_id", help="task id, e.g. PandaReach-v0 (required for a new run)")
     parser.add_argument("--strategy", help=f"registered HER strategy (default {DEFAULTS['strategy']})")
-    parser.add_argument("--preset", help=f"hyperparameter preset, a name from baselines/presets.py: paper, small, push_cpu (default {DEFAULTS['preset']})")
+    parser.add_argument(
+        "--preset",
+        help=f"preset of baselines/presets.py: paper, small, push_cpu (default: {DEFAULTS['preset']})",
+    )
     parser.add_argument(
         "--distance-threshold", type=positive_float, help="success distance threshold in m (default: the task's)"
     )
