@@ -98,6 +98,7 @@ SPEC_KEYS = {
     "n_envs",
     "success_level",
     "plugins",
+    "backend",
 }
 DEFAULT_LEVEL = 0.9
 #: The strategy every other one is compared with (the paper's baseline).
@@ -435,6 +436,7 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     """``(name, spec)`` from a spec file path or the name of a file in ``board/specs``, validated."""
     from baselines.envs import task_spec
     from baselines.presets import PRESETS
+    from baselines.training import BACKENDS
 
     path = Path(name_or_path)
     if not path.is_file():
@@ -472,6 +474,8 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     task_spec(spec["env_id"])
     if spec["preset"] not in PRESETS:
         raise UserError(f"spec {path}: unknown preset {spec['preset']!r}; known: {', '.join(PRESETS)}")
+    if spec.get("backend", "sb3") not in BACKENDS:
+        raise UserError(f"spec {path}: unknown backend {spec['backend']!r}; known: {', '.join(BACKENDS)}")
     level = spec.get("success_level", DEFAULT_LEVEL)
     if not isinstance(level, (int, float)) or not 0 < level <= 1:
         raise UserError(f"spec {path}: success_level must be in (0, 1], got {level!r}")
@@ -565,6 +569,11 @@ def validate_runs(
                 found.append(f"{run.path}: config.seed: {doc['config']['seed']} is not a seed of spec {name}")
             different = _differences(doc["config"], _spec_config(values, doc["config"]["seed"]))
             found += [f"{run.path}: config.{difference}" for difference in different]
+            backend = doc["provenance"].get("backend", "sb3")
+            if backend != values.get("backend", "sb3"):
+                found.append(
+                    f"{run.path}: provenance.backend {backend!r} (spec: {values.get('backend', 'sb3')!r})"
+                )
         problems += found
         if not found:
             docs.append((run, doc))
@@ -643,6 +652,7 @@ def _train_command(spec: dict[str, Any], seed: int, run_dir: Path, resume: bool,
         "--eval-freq": config["eval_freq"],
         "--eval-episodes": config["eval_episodes"],
         "--n-envs": config["n_envs"],
+        "--backend": spec.get("backend", "sb3"),
     }
     for flag, value in flags.items():
         if value is not None:
@@ -661,6 +671,8 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
         return "new"
     config_json = run.read_config_json()
     different = _differences(config_json, _spec_config(spec, seed))
+    if config_json.get("backend", "sb3") != spec.get("backend", "sb3"):
+        different.append(f"backend {config_json.get('backend', 'sb3')!r} (spec: {spec.get('backend', 'sb3')!r})")
     today = dynamics(spec["env_id"])
     different += [
         f"{name} {config_json.get(name)!r} (today's env: {value!r})"

@@ -24,6 +24,16 @@ Registered strategies:
     Next-Future whose ``k - 1`` future relabels exclude ``s_{t+1}`` (``exclude_next=True``), so that away
     from an episode's last transition ``g_next`` comes only from the next relabel: exactly ``1 / k`` of the
     relabels in expectation.
+``ebp_future``, ``ebp_next_future``
+    ``future`` / ``next_future`` goals with episodes drawn by trajectory energy (:mod:`baselines.prioritisation`).
+``cher_future``, ``cher_next_future``
+    ``future`` / ``next_future`` candidates, the relabelled part selected for diversity and proximity to the
+    desired goals (:mod:`baselines.curriculum`).
+
+Plug-in points of :meth:`FutureHerReplayBuffer.sample`, each overridable alone: (a) the draw of stored
+transitions (``_sample_transitions``, with ``_episode_stored`` called once per finished episode), (b) the
+goal positions (``_goal_positions``), (c) the selection of the relabelled part from a larger pool of
+candidates (``_candidate_count``, ``_select_relabelled``). ``baselines/README.md`` has an example of each.
 
 ``exclude_next`` defaults to ``False`` in both classes: ``future`` must be SB3's (inclusive) strategy, which is
 the baseline the paper compares against (its implementation is built on SB3 / RL Baselines3 Zoo), and with the

@@ -170,8 +170,14 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     assert _add(board, str(first.path), "--spec", "reach") == 0
     assert _add(board, str(first.path), "--spec", "reach") == 2  # already in the entry
     assert "already has seeds [0]" in capsys.readouterr().err
+    (board / "specs" / "reach_sbx.json").write_text(json.dumps({**spec, "eval_episodes": 3, "backend": "sbx"}))
+    assert _add(board, str(_copy(trained, "seed0", tmp_path / "sbx").path), "--spec", "reach_sbx") == 2
+    assert "provenance.backend 'sb3' (spec: 'sbx')" in capsys.readouterr().err
+    command = leaderboard._train_command({**spec, "backend": "sbx"}, 0, tmp_path / "run", False, "cpu")
+    assert command[command.index("--backend") + 1] == "sbx"
     for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
-                         ({"preset": "huge"}, "unknown preset")):  # fmt: skip
+                         ({"preset": "huge"}, "unknown preset"),
+                         ({"backend": "tf"}, "unknown backend 'tf'")):  # fmt: skip
         (board / "specs" / "bad.json").write_text(json.dumps({**spec, **bad}))
         assert _add(board, str(first.path), "--spec", "bad") == 2
         assert message in capsys.readouterr().err

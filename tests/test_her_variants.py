@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import itertools
 import math
+import pickle
+import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import torch as th
 from scipy import stats
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
@@ -283,3 +287,57 @@ def test_variants_relabel_from_the_same_episode_never_its_past(strategy: str) ->
     assert np.array_equal(
         s["reward"], -(np.linalg.norm(s["goal"] - s["next_ag"], axis=1) > 0.5).astype(np.float32)
     )
+
+
+# --- the interface's worked examples in baselines/README.md ------------------------------------------------
+
+README = Path(__file__).resolve().parents[1] / "baselines" / "README.md"
+
+
+def readme_examples() -> dict[str, type]:
+    """The strategies that the README's Python examples register, by name (each example runs as it is)."""
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert len(blocks) >= 3
+    registered: dict[str, type] = {}
+    for block in blocks:
+        namespace: dict[str, Any] = {}
+        exec(compile(block, str(README), "exec"), namespace)  # noqa: S102 -- our own documentation
+        for name in re.findall(r'@register_strategy\("(\w+)"\)', block):
+            registered[name] = get_strategy(name).buffer_class
+    return registered
+
+
+def test_readme_examples_keep_the_strategy_guarantees() -> None:
+    examples = readme_examples()
+    assert {"final", "long_episodes_next_future", "far_future"} <= set(examples)
+    for name in ("long_episodes_next_future", "far_future"):
+        buffer = filled(name, env_class=TaggedGoalEnv)
+        np.random.seed(10)
+        s = relabelled(buffer, batch_size=128, rounds=4)
+        assert np.array_equal(s["goal"][:, :2], s["ag"][:, :2])
+        assert (s["goal"][:, 2] >= s["ag"][:, 2] + 1).all()
+    far = filled("far_future", env_class=TaggedGoalEnv)
+    np.random.seed(11)
+    s = relabelled(far, batch_size=512, rounds=4)
+    future = relabelled(filled("future", env_class=TaggedGoalEnv), batch_size=512, rounds=4)
+    assert np.mean(s["goal"][:, 2] - s["ag"][:, 2]) > np.mean(future["goal"][:, 2] - future["ag"][:, 2])
+
+
+@pytest.mark.parametrize("strategy", ["ebp_next_future", "cher_future"])
+def test_variant_state_survives_a_checkpoint(strategy: str) -> None:
+    """Checkpoints pickle the replay buffer: priorities, the draw and the schedule must come back as they were."""
+    buffer = filled(strategy)
+    buffer.sample(64)
+    restored = pickle.loads(pickle.dumps(buffer))
+    restored.set_env(buffer.env)
+    samples = []
+    for each in (buffer, restored):
+        np.random.seed(12)
+        samples.append(each.sample(128))
+    for key in samples[0].observations:
+        assert th.equal(samples[0].observations[key], samples[1].observations[key])
+    assert th.equal(samples[0].rewards, samples[1].rewards)
+    if strategy.startswith("ebp"):
+        assert np.array_equal(restored.episode_energy, buffer.episode_energy)
+    else:
+        assert restored.selections == buffer.selections == 2
