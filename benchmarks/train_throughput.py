@@ -4,7 +4,9 @@
    ``learning_starts`` random steps and ``--warmup`` training steps (untimed: sbx compiles its update there),
    then time ``--steps`` env steps with training (one gradient step per env step) and report env steps per
    second, side by side with the ``sbx / sb3`` ratio. ``--threads`` limits torch and XLA alike
-   (``baselines.training.limit_jax_threads``).
+   (``baselines.training.limit_jax_threads``). Beside each rate: the FLOPs of one gradient step
+   (:func:`gradient_step_flops`) and the share of the compute limit reached, the limit being the measured
+   float32 matrix-product peak of the same threads divided by those FLOPs.
 2. Sampling: fill one HER buffer with random-policy transitions of ``--env``, share its storage with a buffer
    of each strategy of ``--strategies``, and time ``buffer.sample(batch)`` and goal selection alone
    (``_sample_goals``) in interleaved blocks; report medians and the ratios to the first strategy (``future``).
@@ -23,8 +25,12 @@ import argparse
 import functools
 import json
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch as th
@@ -56,6 +62,37 @@ def training_throughput(
     train_rate = steps / (time.perf_counter() - start)
     env.close()
     return {"collect_steps_per_s": collect_rate, "train_steps_per_s": train_rate}
+
+
+def gradient_step_flops(preset_name: str, input_dim: int, action_dim: int) -> float:
+    """Floating-point operations of one TQC gradient step of ``preset_name`` (matrix products only), for
+    policy inputs of ``input_dim`` (observation, achieved and desired goal) and ``action_dim`` actions.
+
+    Per sample, in network forward passes (a backward pass costs two): the critic update runs the actor on
+    the next observations (1 actor), the target critics (``n_critics``) and the critics forward and backward
+    (``3 n_critics``); the actor update runs the actor forward and backward (3 actors) and the critics
+    forward and backward through the actions (``3 n_critics``). So ``4`` actor and ``7 n_critics`` critic
+    forward passes, 2 FLOPs per multiply-add."""
+    preset = get_preset(preset_name)
+
+    def multiply_adds(sizes: list[int]) -> int:
+        return sum(a * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+
+    hidden = list(preset.net_arch)
+    actor = multiply_adds([input_dim, *hidden, 2 * action_dim])  # mean and log std
+    critic = multiply_adds([input_dim + action_dim, *hidden, preset.n_quantiles])
+    return 2.0 * preset.batch_size * (4 * actor + 7 * preset.n_critics * critic)
+
+
+def matmul_peak_gflops(threads: int, repeats: int = 30) -> float:
+    """Measured float32 GFLOP/s of torch on a 2048 x 512 x 512 matrix product with ``threads`` threads."""
+    th.set_num_threads(threads)
+    a, b = th.randn(2048, 512), th.randn(512, 512)
+    a @ b
+    start = time.perf_counter()
+    for _ in range(repeats):
+        a @ b
+    return repeats * 2 * 2048 * 512 * 512 / (time.perf_counter() - start) / 1e9
 
 
 def _interleaved_medians(calls: dict[tuple[str, str], Callable[[], object]], blocks: int, block: int) -> dict:
@@ -167,11 +204,21 @@ def main() -> None:
     parser.add_argument("--blocks", type=int, default=60, help="interleaved timing blocks per strategy")
     parser.add_argument("--block", type=int, default=20, help="sample calls per block")
     parser.add_argument("--device", default="cpu", help="torch device for training (default cpu)")
-    parser.add_argument("--threads", type=int, default=1, help="torch and XLA CPU threads (default 1)")
+    parser.add_argument(
+        "--threads",
+        default="1",
+        help="torch and XLA CPU threads, or a comma-separated list (e.g. 1,2: each count in its own process, "
+        "since XLA's threads are fixed when it starts, then a side-by-side table); default 1",
+    )
     parser.add_argument("--skip-training", action="store_true", help="measure sampling only")
     parser.add_argument("--skip-sampling", action="store_true", help="measure training only")
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
+    counts = [int(count) for count in args.threads.split(",")]
+    if len(counts) > 1:
+        _compare_thread_counts(counts, args.json)
+        return
+    args.threads = counts[0]
     th.set_num_threads(args.threads)
     limit_jax_threads(args.threads)  # before jax's backend starts
     backends = args.backends.split(",")
@@ -179,13 +226,23 @@ def main() -> None:
     report: dict[str, object] = {"env": args.env, "threads": args.threads, "device": args.device}
     if not args.skip_training:
         report["training"] = {}
+        spec = task_spec(args.env)
+        peak = matmul_peak_gflops(args.threads)
+        report["float32_matmul_peak_gflops"] = peak
+        print(f"float32 matmul peak, {args.threads} thread(s): {peak:.1f} GFLOP/s", flush=True)
         for preset in args.presets.split(","):
             report["training"][preset] = {}
+            flops = gradient_step_flops(preset, spec.obs_dim + 2 * spec.goal_dim, spec.action_dim)
             for backend in backends:
                 rates = training_throughput(args.env, preset, args.steps, args.device, backend, args.warmup)
+                rates["gflop_per_step"] = flops / 1e9
+                rates["limit_steps_per_s"] = peak * 1e9 / flops
                 report["training"][preset][backend] = rates
                 print(
-                    f"preset {preset:>6} {backend}: {rates['train_steps_per_s']:8.1f} env steps/s training, "
+                    f"preset {preset:>8} {backend}: {rates['train_steps_per_s']:8.1f} env steps/s training "
+                    f"({flops / 1e9:.2f} GFLOP per gradient step: {rates['train_steps_per_s'] * flops / 1e9:.1f} "
+                    f"GFLOP/s, {100 * rates['train_steps_per_s'] / rates['limit_steps_per_s']:.0f}% of the "
+                    f"matmul peak's {rates['limit_steps_per_s']:.1f} steps/s), "
                     f"{rates['collect_steps_per_s']:8.1f} env steps/s collecting ({args.env}, {args.device}, "
                     f"{args.threads} thread(s))",
                     flush=True,
@@ -217,6 +274,47 @@ def main() -> None:
     if args.json:
         with open(args.json, "w", encoding="utf-8") as file:
             json.dump(report, file, indent=2)
+
+
+def _compare_thread_counts(counts: list[int], json_path: str | None) -> None:
+    """Run this benchmark once per thread count (training only), then print the rates side by side."""
+    reports = {}
+    for count in counts:
+        with tempfile.TemporaryDirectory() as directory:
+            path = Path(directory) / "report.json"
+            argv = [a for a in _without_option(sys.argv[1:], "--threads") if a != "--skip-training"]
+            argv = _without_option(argv, "--json")
+            subprocess.run(
+                [sys.executable, __file__, *argv, "--threads", str(count), "--skip-sampling", "--json", str(path)],
+                check=True,
+            )
+            reports[count] = json.loads(path.read_text())
+    print("\nenv steps/s while training, side by side (ratios to the first thread count):")
+    first = reports[counts[0]]["training"]
+    for preset, backends in first.items():
+        for backend in (name for name in backends if name != "sbx_over_sb3"):
+            rates = [reports[count]["training"][preset][backend]["train_steps_per_s"] for count in counts]
+            cells = ", ".join(
+                f"{count} thread(s) {rate:.1f} ({rate / rates[0]:.2f}x)"
+                for count, rate in zip(counts, rates, strict=True)
+            )
+            print(f"  {preset:>8} {backend}: {cells}")
+    if json_path:
+        with open(json_path, "w", encoding="utf-8") as file:
+            json.dump({str(count): report for count, report in reports.items()}, file, indent=2)
+
+
+def _without_option(argv: list[str], option: str) -> list[str]:
+    """``argv`` without ``option`` and its value (``--option value`` or ``--option=value``)."""
+    kept, skip = [], False
+    for arg in argv:
+        if skip:
+            skip = False
+        elif arg == option:
+            skip = True
+        elif not arg.startswith(f"{option}="):
+            kept.append(arg)
+    return kept
 
 
 if __name__ == "__main__":
