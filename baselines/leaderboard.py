@@ -560,6 +560,9 @@ def validate_runs(
             problems.append(str(error))
             continue
         found = check_evidence(doc, str(run.path))
+        matmul_dtype = run.read_config_json().get("matmul_dtype", "float32")
+        if matmul_dtype != "float32":  # entries are not keyed by it yet, so such a run would join fp32 rows
+            found.append(f"{run.path}: matmul_dtype {matmul_dtype!r}: the leaderboard takes float32 runs only")
         commit = doc["provenance"].get("commit", "unknown")
         if _is_dirty(str(commit)) and not allow_dirty:
             found.append(f"{run.path}: provenance.commit: {commit} is dirty or unknown (--allow-dirty to add it)")

@@ -40,6 +40,7 @@ from tqdm import tqdm
 from baselines.envs import make_goal_vec_env
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, evaluate, make_eval_env
+from baselines.mixed_precision import DEFAULT_MATMUL_DTYPE, use_matmul_dtype
 from baselines.presets import get_preset
 from baselines.provenance import dynamics, git_commit, hardware, package_versions, utc_now
 from baselines.rundir import RunConfig, RunDir
@@ -291,8 +292,16 @@ def _train_env(config: RunConfig) -> VecEnv:
     return make_goal_vec_env(config.env_id, config.n_envs, config.distance_threshold, config.rotation_threshold)
 
 
-def start(config: RunConfig, run: RunDir, device: str, progress: bool, backend: str = DEFAULT_BACKEND) -> None:
-    """Train a new run of ``config`` with ``backend`` into the (new or empty) directory ``run``."""
+def start(
+    config: RunConfig,
+    run: RunDir,
+    device: str,
+    progress: bool,
+    backend: str = DEFAULT_BACKEND,
+    matmul_dtype: str = DEFAULT_MATMUL_DTYPE,
+) -> None:
+    """Train a new run of ``config`` with ``backend`` (and ``matmul_dtype`` matrix products, see
+    :mod:`baselines.mixed_precision`) into the (new or empty) directory ``run``."""
     if run.path.exists() and any(run.path.iterdir()):
         raise UserError(
             f"{run.path} is not empty; pass --resume to continue the run in it, or choose another --out"
@@ -306,6 +315,7 @@ def start(config: RunConfig, run: RunDir, device: str, progress: bool, backend: 
     algorithm_class(backend)
     run.path.mkdir(parents=True, exist_ok=True)
     model = build_model(config, _train_env(config), device, str(run.tensorboard), backend)
+    use_matmul_dtype(model, matmul_dtype, backend)
     threads = {"xla_flags": os.environ.get("XLA_FLAGS"), "pjrt_nproc": os.environ.get("PJRT_NPROC")}
     run.write_config(
         config,
@@ -315,6 +325,7 @@ def start(config: RunConfig, run: RunDir, device: str, progress: bool, backend: 
             "strategy_kwargs": dict(strategy.buffer_kwargs),
             **dynamics(config.env_id),
             "backend": backend,
+            **({} if matmul_dtype == DEFAULT_MATMUL_DTYPE else {"matmul_dtype": matmul_dtype}),
             "device": _device(model, backend),
             "hardware": {**hardware(), **(threads if backend == "sbx" else {})},
             "versions": package_versions(),
@@ -354,6 +365,7 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
         lambda: algorithm.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard)),
     )
     _load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
+    use_matmul_dtype(model, run.read_config_json().get("matmul_dtype", DEFAULT_MATMUL_DTYPE), run_backend(run))
     if model.num_timesteps != state["num_timesteps"]:
         raise UserError(
             f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
@@ -388,8 +400,9 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     if run.latest_checkpoint() is None:  # killed before its first checkpoint: nothing to keep, start again
         _say(f"{run.path} has no checkpoint yet (stopped before its first one): starting the run again")
         backend = run_backend(run)
+        matmul_dtype = run.read_config_json().get("matmul_dtype", DEFAULT_MATMUL_DTYPE)
         shutil.rmtree(run.path)
-        start(config, run, device, progress, backend)
+        start(config, run, device, progress, backend, matmul_dtype)
         return config
     recorded = run.read_config_json().get("dynamics_fingerprint")
     today = dynamics(config.env_id)["dynamics_fingerprint"]

@@ -37,21 +37,29 @@ import torch as th
 from sb3_contrib import TQC
 
 from baselines.envs import make_goal_vec_env, task_spec
+from baselines.mixed_precision import use_matmul_dtype
 from baselines.presets import get_preset
 from baselines.strategies import get_strategy
 from baselines.training import algorithm_class, limit_jax_threads
 
 
 def training_throughput(
-    env_id: str, preset_name: str, steps: int, device: str, backend: str = "sb3", warmup: int = 0
+    env_id: str,
+    preset_name: str,
+    steps: int,
+    device: str,
+    backend: str = "sb3",
+    warmup: int = 0,
+    matmul_dtype: str = "float32",
 ) -> dict[str, float]:
-    """Env steps per second of ``backend`` while training (after ``learning_starts``) and while only
-    collecting."""
+    """Env steps per second of ``backend`` (with ``matmul_dtype`` matrix products) while training (after
+    ``learning_starts``) and while only collecting."""
     preset = get_preset(preset_name)
     spec = task_spec(env_id)
     env = make_goal_vec_env(env_id, 1, spec.distance_threshold, spec.rotation_threshold)
     kwargs = preset.tqc_kwargs(get_strategy("next_future"), backend)
     model = algorithm_class(backend)("MultiInputPolicy", env, seed=0, device=device, **kwargs)
+    use_matmul_dtype(model, matmul_dtype, backend)
     start = time.perf_counter()
     model.learn(preset.learning_starts)
     collect_rate = preset.learning_starts / (time.perf_counter() - start)
@@ -194,6 +202,11 @@ def main() -> None:
     parser.add_argument(
         "--backends", default="sb3,sbx", help="comma-separated training backends (default sb3,sbx)"
     )
+    parser.add_argument(
+        "--matmul-dtypes",
+        default="float32,bfloat16",
+        help="matrix-product precisions of the sb3 trainings (default float32,bfloat16; sbx: float32 only)",
+    )
     parser.add_argument("--fill-steps", type=int, default=20_000, help="transitions in the sampled buffer")
     parser.add_argument("--batch-sizes", default="256,2048", help="comma-separated sample batch sizes")
     parser.add_argument(
@@ -222,6 +235,7 @@ def main() -> None:
     th.set_num_threads(args.threads)
     limit_jax_threads(args.threads)  # before jax's backend starts
     backends = args.backends.split(",")
+    dtypes = args.matmul_dtypes.split(",")
 
     report: dict[str, object] = {"env": args.env, "threads": args.threads, "device": args.device}
     if not args.skip_training:
@@ -234,20 +248,29 @@ def main() -> None:
             report["training"][preset] = {}
             flops = gradient_step_flops(preset, spec.obs_dim + 2 * spec.goal_dim, spec.action_dim)
             for backend in backends:
-                rates = training_throughput(args.env, preset, args.steps, args.device, backend, args.warmup)
-                rates["gflop_per_step"] = flops / 1e9
-                rates["limit_steps_per_s"] = peak * 1e9 / flops
-                report["training"][preset][backend] = rates
-                print(
-                    f"preset {preset:>8} {backend}: {rates['train_steps_per_s']:8.1f} env steps/s training "
-                    f"({flops / 1e9:.2f} GFLOP per gradient step: {rates['train_steps_per_s'] * flops / 1e9:.1f} "
-                    f"GFLOP/s, {100 * rates['train_steps_per_s'] / rates['limit_steps_per_s']:.0f}% of the "
-                    f"matmul peak's {rates['limit_steps_per_s']:.1f} steps/s), "
-                    f"{rates['collect_steps_per_s']:8.1f} env steps/s collecting ({args.env}, {args.device}, "
-                    f"{args.threads} thread(s))",
-                    flush=True,
-                )
+                for dtype in dtypes if backend == "sb3" else ["float32"]:  # sbx: float32 only
+                    name = backend if dtype == "float32" else f"{backend}+{dtype}"
+                    rates = training_throughput(
+                        args.env, preset, args.steps, args.device, backend, args.warmup, dtype
+                    )
+                    rates["gflop_per_step"] = flops / 1e9
+                    rates["limit_steps_per_s"] = peak * 1e9 / flops
+                    report["training"][preset][name] = rates
+                    print(
+                        f"preset {preset:>8} {name}: {rates['train_steps_per_s']:8.1f} env steps/s training "
+                        f"({flops / 1e9:.2f} GFLOP per gradient step: "
+                        f"{rates['train_steps_per_s'] * flops / 1e9:.1f} GFLOP/s, "
+                        f"{100 * rates['train_steps_per_s'] / rates['limit_steps_per_s']:.0f}% of the float32 "
+                        f"matmul peak's {rates['limit_steps_per_s']:.1f} steps/s), "
+                        f"{rates['collect_steps_per_s']:8.1f} env steps/s collecting ({args.env}, {args.device}, "
+                        f"{args.threads} thread(s))",
+                        flush=True,
+                    )
             rates = report["training"][preset]
+            if "sb3+bfloat16" in rates:
+                ratio = rates["sb3+bfloat16"]["train_steps_per_s"] / rates["sb3"]["train_steps_per_s"]
+                rates["bfloat16_over_float32"] = ratio
+                print(f"preset {preset:>8}: sb3 bfloat16 / float32 matmuls = {ratio:.2f}", flush=True)
             if "sb3" in rates and "sbx" in rates:
                 ratio = rates["sbx"]["train_steps_per_s"] / rates["sb3"]["train_steps_per_s"]
                 rates["sbx_over_sb3"] = ratio
@@ -292,7 +315,7 @@ def _compare_thread_counts(counts: list[int], json_path: str | None) -> None:
     print("\nenv steps/s while training, side by side (ratios to the first thread count):")
     first = reports[counts[0]]["training"]
     for preset, backends in first.items():
-        for backend in (name for name in backends if name != "sbx_over_sb3"):
+        for backend in (name for name in backends if not name.endswith(("_over_sb3", "_over_float32"))):
             rates = [reports[count]["training"][preset][backend]["train_steps_per_s"] for count in counts]
             cells = ", ".join(
                 f"{count} thread(s) {rate:.1f} ({rate / rates[0]:.2f}x)"

@@ -91,6 +91,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "extra); default sb3; with --resume the run's own",
     )
     parser.add_argument(
+        "--matmul-dtype",
+        choices=("float32", "bfloat16"),
+        help="matrix-product precision of a new run's gradient steps: float32 (default) or bfloat16 (mixed "
+        "precision, float32 weights and losses; sb3 backend only); with --resume the run's own",
+    )
+    parser.add_argument(
         "--device",
         default="auto",
         help="torch device: auto, cpu, cuda (default auto); the sbx backend uses jax's default device",
@@ -166,6 +172,11 @@ def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
     backend = run_dir.read_config_json().get("backend", "sb3")
     if args.backend is not None and args.backend != backend:
         raise UserError(f"--resume: the run in {run_dir.path} has backend={backend!r}, not {args.backend!r}")
+    dtype = run_dir.read_config_json().get("matmul_dtype", "float32")
+    if args.matmul_dtype is not None and args.matmul_dtype != dtype:
+        raise UserError(
+            f"--resume: the run in {run_dir.path} has matmul_dtype={dtype!r}, not {args.matmul_dtype!r}"
+        )
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -193,7 +204,14 @@ def _train(args: argparse.Namespace) -> int:
             config = training.resume(run_dir, args.timesteps, args.device, progress=not args.no_progress)
         else:
             config = _new_config(args)
-            training.start(config, run_dir, args.device, progress=not args.no_progress, backend=backend)
+            training.start(
+                config,
+                run_dir,
+                args.device,
+                progress=not args.no_progress,
+                backend=backend,
+                matmul_dtype=args.matmul_dtype or "float32",
+            )
     except KeyboardInterrupt as interrupt:  # Ctrl-C: report on a line of its own, then exit as SIGINT would
         step = interrupt.step if isinstance(interrupt, training.Interrupted) else None
         print(_interrupted_report(args.out, run_dir, step), file=sys.stderr)
