@@ -29,8 +29,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import torch as th
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 
 __all__ = [
     "CANDIDATE_MULTIPLE",
@@ -162,16 +160,11 @@ class CurriculumSelection:
         return self.candidate_multiple * n_relabelled
 
     def _select_relabelled(
-        self, candidates: DictReplayBufferSamples, batch_indices: np.ndarray, env_indices: np.ndarray, n: int
+        self, goals: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray, n: int
     ) -> np.ndarray:
-        goals = _numpy(candidates.observations["desired_goal"])
         desired = self.observations["desired_goal"][batch_indices, env_indices]  # the episodes' own goals
         distance = np.linalg.norm(goals - desired, axis=1)
         neighbour, similarity = nearest_neighbour_graph(goals)
         weight = self.current_proximity_weight()
         self.selections += 1
         return greedy_selection(neighbour, similarity, distance.max(initial=0.0) - distance, weight, n)
-
-
-def _numpy(tensor: th.Tensor | np.ndarray) -> np.ndarray:
-    return tensor.cpu().numpy() if isinstance(tensor, th.Tensor) else np.asarray(tensor)

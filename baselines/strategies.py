@@ -163,29 +163,34 @@ class FutureHerReplayBuffer(HerReplayBuffer):
         return n_relabelled
 
     def _select_relabelled(
-        self, candidates: DictReplayBufferSamples, batch_indices: np.ndarray, env_indices: np.ndarray, n: int
+        self, goals: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray, n: int
     ) -> np.ndarray:
-        """Indices of the ``n`` candidates (relabelled samples of the transitions at ``batch_indices``,
-        ``env_indices``) that make the relabelled part; called only when there are more candidates than
-        ``n``."""
+        """Indices of the ``n`` candidates that make the relabelled part: candidate ``i`` is the transition at
+        ``batch_indices[i]``, ``env_indices[i]`` relabelled with ``goals[i]`` (from point (b)); called only
+        when there are more candidates than ``n``. Only the kept candidates get observations and rewards."""
         raise NotImplementedError(f"{type(self).__name__} builds extra candidates but selects none")
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
         """A minibatch of ``batch_size``: real samples first, then ``int(her_ratio * batch_size)`` relabelled
         ones, composed from the plug-in points (a) ``_sample_transitions``, (b) ``_goal_positions`` (through
-        SB3's ``_get_virtual_samples``) and (c) ``_candidate_count`` / ``_select_relabelled``. With the
-        defaults it is SB3's ``sample`` draw for draw."""
+        ``_sample_goals``) and (c) ``_candidate_count`` / ``_select_relabelled``. With the defaults it is SB3's
+        ``sample`` draw for draw."""
         n_relabelled = int(self.her_ratio * batch_size)
         n_candidates = self._candidate_count(n_relabelled)
         if n_candidates < n_relabelled:
             raise ValueError(f"_candidate_count({n_relabelled}) = {n_candidates} is fewer than needed")
         batch_indices, env_indices = self._sample_transitions(n_candidates + batch_size - n_relabelled)
-        pool = slice(0, n_candidates)
         real = self._get_real_samples(batch_indices[n_candidates:], env_indices[n_candidates:], env)
-        relabelled = self._get_virtual_samples(batch_indices[pool], env_indices[pool], env)
+        pool_batch, pool_env = batch_indices[:n_candidates], env_indices[:n_candidates]
         if n_candidates > n_relabelled:
-            keep = self._select_relabelled(relabelled, batch_indices[pool], env_indices[pool], n_relabelled)
-            relabelled = _take(relabelled, th.as_tensor(np.asarray(keep), device=relabelled.actions.device))
+            goals = self._sample_goals(pool_batch, pool_env)
+            keep = np.asarray(self._select_relabelled(goals, pool_batch, pool_env, n_relabelled))
+            pool_batch, pool_env = pool_batch[keep], pool_env[keep]
+            self._chosen_goals = goals[keep]  # SB3's _get_virtual_samples asks _sample_goals for them
+        try:
+            relabelled = self._get_virtual_samples(pool_batch, pool_env, env)
+        finally:
+            self._chosen_goals = None
         return DictReplayBufferSamples(
             observations={
                 key: th.cat((real.observations[key], relabelled.observations[key])) for key in real.observations
@@ -202,7 +207,11 @@ class FutureHerReplayBuffer(HerReplayBuffer):
     # --- plug-in point (b): the goal positions -----------------------------------------------------------
 
     def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
-        """Return one relabelled goal per sampled transition (``next_achieved_goal`` at the chosen position)."""
+        """Return one relabelled goal per sampled transition (``next_achieved_goal`` at the chosen position),
+        or the goals point (c) has already chosen for them."""
+        chosen = getattr(self, "_chosen_goals", None)
+        if chosen is not None:
+            return chosen
         ep_start = self.ep_start[batch_indices, env_indices]
         ep_length = self.ep_length[batch_indices, env_indices]
         current = (batch_indices - ep_start) % self.buffer_size
@@ -234,17 +243,6 @@ class NextFutureHerReplayBuffer(FutureHerReplayBuffer):
         positions = super()._goal_positions(current, ep_length)
         use_next = np.random.random_sample(positions.shape) < 1.0 / self.n_sampled_goal
         return np.where(use_next, current, positions)
-
-
-def _take(samples: DictReplayBufferSamples, keep: th.Tensor) -> DictReplayBufferSamples:
-    """The samples at positions ``keep``."""
-    return DictReplayBufferSamples(
-        observations={key: value[keep] for key, value in samples.observations.items()},
-        actions=samples.actions[keep],
-        next_observations={key: value[keep] for key, value in samples.next_observations.items()},
-        dones=samples.dones[keep],
-        rewards=samples.rewards[keep],
-    )
 
 
 class EbpFutureHerReplayBuffer(EnergyPrioritisation, FutureHerReplayBuffer):
