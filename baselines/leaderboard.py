@@ -436,7 +436,7 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     """``(name, spec)`` from a spec file path or the name of a file in ``board/specs``, validated."""
     from baselines.envs import task_spec
     from baselines.presets import PRESETS
-    from baselines.training import BACKENDS
+    from baselines.training import BACKENDS, DEFAULT_BACKEND
 
     path = Path(name_or_path)
     if not path.is_file():
@@ -474,7 +474,8 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     task_spec(spec["env_id"])
     if spec["preset"] not in PRESETS:
         raise UserError(f"spec {path}: unknown preset {spec['preset']!r}; known: {', '.join(PRESETS)}")
-    if spec.get("backend", "sb3") not in BACKENDS:
+    spec.setdefault("backend", DEFAULT_BACKEND)
+    if spec["backend"] not in BACKENDS:
         raise UserError(f"spec {path}: unknown backend {spec['backend']!r}; known: {', '.join(BACKENDS)}")
     level = spec.get("success_level", DEFAULT_LEVEL)
     if not isinstance(level, (int, float)) or not 0 < level <= 1:
@@ -540,6 +541,7 @@ def validate_runs(
     """The seed files of ``runs`` if every check passes; otherwise :class:`UserError` listing every rejected
     run with the field at fault."""
     from baselines.strategies import load_plugins
+    from baselines.training import run_matmul_dtype
 
     problems: list[str] = []
     docs: list[tuple[RunDir, dict[str, Any]]] = []
@@ -560,7 +562,7 @@ def validate_runs(
             problems.append(str(error))
             continue
         found = check_evidence(doc, str(run.path))
-        matmul_dtype = run.read_config_json().get("matmul_dtype", "float32")
+        matmul_dtype = run_matmul_dtype(run)
         if matmul_dtype != "float32":  # entries are not keyed by it yet, so such a run would join fp32 rows
             found.append(f"{run.path}: matmul_dtype {matmul_dtype!r}: the leaderboard takes float32 runs only")
         commit = doc["provenance"].get("commit", "unknown")
@@ -655,7 +657,7 @@ def _train_command(spec: dict[str, Any], seed: int, run_dir: Path, resume: bool,
         "--eval-freq": config["eval_freq"],
         "--eval-episodes": config["eval_episodes"],
         "--n-envs": config["n_envs"],
-        "--backend": spec.get("backend", "sb3"),
+        "--backend": spec["backend"],
     }
     for flag, value in flags.items():
         if value is not None:
@@ -669,13 +671,14 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     """``"new"``, ``"resume"`` or ``"done"`` for a run directory of ``spec`` and ``seed``; :class:`UserError` if
     it holds a run whose configuration or dynamics differ from the spec's in any field."""
     from baselines.provenance import dynamics
+    from baselines.training import run_backend
 
     if not run.exists():
         return "new"
     config_json = run.read_config_json()
     different = _differences(config_json, _spec_config(spec, seed))
-    if config_json.get("backend", "sb3") != spec.get("backend", "sb3"):
-        different.append(f"backend {config_json.get('backend', 'sb3')!r} (spec: {spec.get('backend', 'sb3')!r})")
+    if run_backend(run) != spec["backend"]:
+        different.append(f"backend {run_backend(run)!r} (spec: {spec['backend']!r})")
     today = dynamics(spec["env_id"])
     different += [
         f"{name} {config_json.get(name)!r} (today's env: {value!r})"

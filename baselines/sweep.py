@@ -32,7 +32,7 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
-from baselines.commands import add_command, train
+from baselines.commands import add_command, run_standalone, train
 from baselines.errors import UserError, run_command
 from panda_precision_bench.arguments import positive_float, positive_int
 from panda_precision_bench.precision import validate_thresholds
@@ -695,9 +695,7 @@ def register(subparsers: argparse._SubParsersAction, name: str = "sweep") -> Non
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m baselines.sweep", description=__doc__.splitlines()[0])
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
+    return run_standalone(sys.modules[__name__], "python -m baselines.sweep", argv)
 
 
 if __name__ == "__main__":

@@ -60,6 +60,7 @@ __all__ = [
     "limit_jax_threads",
     "resume",
     "run_backend",
+    "run_matmul_dtype",
     "start",
 ]
 
@@ -111,6 +112,11 @@ def algorithm_class(backend: str) -> type:
 def run_backend(run: RunDir) -> str:
     """The backend the run in ``run`` was trained with (runs from before backends were recorded: ``sb3``)."""
     return run.read_config_json().get("backend", DEFAULT_BACKEND)
+
+
+def run_matmul_dtype(run: RunDir) -> str:
+    """The matrix-product dtype the run in ``run`` trains with (runs that record none: float32)."""
+    return run.read_config_json().get("matmul_dtype", DEFAULT_MATMUL_DTYPE)
 
 
 def limit_jax_threads(threads: int) -> dict[str, str]:
@@ -359,13 +365,14 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
         raise UserError(f"{run.path} has no checkpoint to resume from")
     state, rng = run.read_checkpoint(checkpoint)
     model_file, buffer_file = checkpoint / "model.zip", checkpoint / "replay_buffer.pkl"
-    algorithm = algorithm_class(run_backend(run))
+    backend = run_backend(run)
+    algorithm = algorithm_class(backend)
     model = _load_file(
         model_file,
         lambda: algorithm.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard)),
     )
     _load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
-    use_matmul_dtype(model, run.read_config_json().get("matmul_dtype", DEFAULT_MATMUL_DTYPE), run_backend(run))
+    use_matmul_dtype(model, run_matmul_dtype(run), backend)
     if model.num_timesteps != state["num_timesteps"]:
         raise UserError(
             f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
@@ -400,7 +407,7 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     if run.latest_checkpoint() is None:  # killed before its first checkpoint: nothing to keep, start again
         _say(f"{run.path} has no checkpoint yet (stopped before its first one): starting the run again")
         backend = run_backend(run)
-        matmul_dtype = run.read_config_json().get("matmul_dtype", DEFAULT_MATMUL_DTYPE)
+        matmul_dtype = run_matmul_dtype(run)
         shutil.rmtree(run.path)
         start(config, run, device, progress, backend, matmul_dtype)
         return config

@@ -10,9 +10,10 @@ Each command module has ``add_arguments(parser)``, ``run(args) -> exit code``, `
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from types import ModuleType
 
-__all__ = ["add_command"]
+__all__ = ["add_command", "run_standalone"]
 
 
 def add_command(subparsers: argparse._SubParsersAction, name: str, module: ModuleType) -> argparse.ArgumentParser:
@@ -22,3 +23,10 @@ def add_command(subparsers: argparse._SubParsersAction, name: str, module: Modul
     module.add_arguments(parser)
     parser.set_defaults(func=module.run)
     return parser
+
+
+def run_standalone(module: ModuleType, prog: str, argv: Sequence[str] | None) -> int:
+    """Run ``module``'s command as the program ``prog`` (``python -m ...``) on ``argv``; the exit code."""
+    parser = argparse.ArgumentParser(prog=prog, description=module.__doc__.splitlines()[0])
+    module.add_arguments(parser)
+    return module.run(parser.parse_args(argv))

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from baselines.commands import add_command
+from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
 from panda_precision_bench.arguments import positive_float, positive_int, threshold_list
 from panda_precision_bench.precision import PRESET_DISTANCES
@@ -141,11 +141,7 @@ def register(subparsers: argparse._SubParsersAction, name: str = "eval") -> None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m baselines.commands.evaluate", description=__doc__.splitlines()[0]
-    )
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
+    return run_standalone(sys.modules[__name__], "python -m baselines.commands.evaluate", argv)
 
 
 if __name__ == "__main__":

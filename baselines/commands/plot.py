@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from baselines.commands import add_command
+from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
 
 __all__ = ["HELP", "add_arguments", "main", "register", "run"]
@@ -61,9 +61,7 @@ def register(subparsers: argparse._SubParsersAction, name: str = "plot") -> None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m baselines.commands.plot", description=__doc__.splitlines()[0])
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
+    return run_standalone(sys.modules[__name__], "python -m baselines.commands.plot", argv)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from baselines.commands import add_command
+from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
 from panda_precision_bench.arguments import positive_float, positive_int
 
@@ -169,10 +169,11 @@ def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
     for key, value in given.items():
         if value is not None and value != config[key]:
             raise UserError(f"--resume: the run in {run_dir.path} has {key}={config[key]!r}, not {value!r}")
-    backend = run_dir.read_config_json().get("backend", "sb3")
+    recorded = run_dir.read_config_json()
+    backend = recorded.get("backend", "sb3")
     if args.backend is not None and args.backend != backend:
         raise UserError(f"--resume: the run in {run_dir.path} has backend={backend!r}, not {args.backend!r}")
-    dtype = run_dir.read_config_json().get("matmul_dtype", "float32")
+    dtype = recorded.get("matmul_dtype", "float32")
     if args.matmul_dtype is not None and args.matmul_dtype != dtype:
         raise UserError(
             f"--resume: the run in {run_dir.path} has matmul_dtype={dtype!r}, not {args.matmul_dtype!r}"
@@ -256,11 +257,7 @@ def register(subparsers: argparse._SubParsersAction, name: str = "train") -> Non
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m baselines.commands.train", description=__doc__.splitlines()[0]
-    )
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
+    return run_standalone(sys.modules[__name__], "python -m baselines.commands.train", argv)
 
 
 if __name__ == "__main__":
