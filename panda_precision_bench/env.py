@@ -36,6 +36,12 @@ __all__ = ["MAX_HAND_YAW", "OBSERVATION_BOUND", "PandaGoalEnv"]
 #: Bound of every observation entry (metres, m/s, rad/s); far beyond anything a stable simulation reaches,
 #: observations are clipped to it so that they always lie in the observation space.
 OBSERVATION_BOUND = 100.0
+#: Version of what a step reads from the simulation state (observations, goals, the next IK target); part of
+#: the dynamics fingerprint. 2: body and site poses and velocities are recomputed after the last substep.
+#: Version 1 read them as ``mj_step`` leaves them, from the start of the last substep (2 ms old): at 1 m/s
+#: the TCP lagged the objects' ``qpos`` by 2 mm, which read as up to 5 mm of slip of a carried cube and
+#: placed each IK target behind the hand.
+STATE_READOUT_VERSION = 2
 _MAX_GOAL_RESAMPLES = 1000
 _INSTABILITY_WARNINGS = [
     int(warning)
@@ -283,6 +289,12 @@ class PandaGoalEnv(GoalEnv):
             reward, info = self._outcome(observation)
             info["physics_error"] = True
             return observation, reward, False, True, info
+        # mj_step leaves poses and velocities of the last substep's start: bring them to the state it ended in
+        # (positions, then the centre-of-mass frames and velocities that mj_objectVelocity reads; 0.3-0.5% of
+        # a step, measured).
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+        mujoco.mj_comVel(self.model, self.data)
         observation = self._get_obs()
         reward, info = self._outcome(observation)
         terminated = self.terminate_on_success and info["is_success"]

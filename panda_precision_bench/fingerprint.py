@@ -6,7 +6,8 @@ The fingerprint is a SHA-256 (first 16 hex digits) over everything that changes 
   install location does not matter; floats rounded to 10 significant digits, so that the last bits of
   compiled inertias do not either);
 * the controller's parameters: control period, workspace, task costs and damping, solver, joint limits;
-* the env's parameters: step sizes, substeps, gripper and yaw settings, reward type, termination;
+* the env's parameters: step sizes, substeps, gripper and yaw settings, reward type, termination, and the
+  version of what a step reads from the state (``env.STATE_READOUT_VERSION``);
 * the start states and goals that ``reset`` draws for a few seeds (this catches a change of the task's
   sampling ranges or reset logic without stepping the physics, which could amplify rounding differences
   between machines).
@@ -65,6 +66,8 @@ def _model_arrays(model: mujoco.MjModel) -> list[tuple[str, np.ndarray]]:
 def dynamics_fingerprint(env: PandaGoalEnv) -> str:
     """The dynamics fingerprint of ``env`` (16 hex digits). ``env`` itself is left as it was: the resets run
     on a copy."""
+    from panda_precision_bench.env import STATE_READOUT_VERSION
+
     env = copy.deepcopy(env)
     digest = hashlib.sha256()
 
@@ -88,6 +91,7 @@ def dynamics_fingerprint(env: PandaGoalEnv) -> str:
         "ee_yaw_control": env.ee_yaw_control,
         "reward_type": env.reward_type,
         "terminate_on_success": env.terminate_on_success,
+        "state_readout_version": STATE_READOUT_VERSION,
     }
     digest.update(json.dumps(settings, sort_keys=True).encode())
     for seed in _RESET_SEEDS:

@@ -309,6 +309,29 @@ def test_rgb_array_rendering_shows_goal_marker():
     env.close()
 
 
+@pytest.mark.parametrize("env_id", ["PandaReach-v0", "PandaPickAndPlace-v0"])
+def test_a_step_reads_poses_and_velocities_of_the_state_it_ends_in(env_id):
+    """After ``step``, the TCP pose and velocity and the observation agree with the kinematics of the final
+    ``qpos`` / ``qvel`` (``mj_step`` alone leaves them from the last substep's start, 2 ms old)."""
+    import mujoco
+
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=0)
+    for _ in range(4):  # a full-speed move, where a 2 ms lag is 2 mm
+        observation, *_ = env.step(np.ones(env.action_space.shape, dtype=np.float32))
+    read = env.robot.tcp_position.copy(), env.robot.tcp_linear_velocity.copy()
+    fresh = mujoco.MjData(env.model)
+    fresh.qpos[:], fresh.qvel[:], fresh.act[:] = env.data.qpos, env.data.qvel, env.data.act
+    mujoco.mj_forward(env.model, fresh)
+    tcp = env.robot.tcp_site
+    velocity = np.zeros(6)
+    mujoco.mj_objectVelocity(env.model, fresh, mujoco.mjtObj.mjOBJ_SITE, tcp, velocity, 0)
+    assert np.linalg.norm(velocity[3:]) > 0.5  # m/s: moving fast enough that a lag would show
+    np.testing.assert_allclose(read[0], fresh.site_xpos[tcp], atol=1e-12)
+    np.testing.assert_allclose(read[1], velocity[3:], atol=1e-9)
+    np.testing.assert_allclose(observation["observation"][:3], fresh.site_xpos[tcp], atol=1e-6)  # float32
+
+
 def test_dynamics_fingerprint_tells_dynamics_apart_and_ignores_thresholds():
     fingerprint = gym.make("PandaPush-v0").unwrapped.dynamics_fingerprint
     assert len(fingerprint) == 16 and int(fingerprint, 16) >= 0

@@ -42,10 +42,10 @@ def _grasped_by_oracle(env, seed: int):
 
 @pytest.mark.parametrize("tour", list(CARRY_TOURS))
 @pytest.mark.parametrize("seed", [0, 1])
-def test_grasped_cube_slips_less_than_6mm_in_2s_of_full_speed_carrying(tour, seed):
-    # Worst of 10 seeds and both tours: 5.25 mm (mean 4.8) at about 1 m/s with reversals of up to 34 m/s^2.
-    # The offset is elastic: the cube shifts along the fingers under the reversals and comes back, and grip
-    # force, torsional friction, contact impedance and cone type leave it unchanged.
+def test_grasped_cube_slips_less_than_2_5mm_in_2s_of_full_speed_carrying(tour, seed):
+    # Half the 5 mm limit. Worst of seeds 0-9 and both tours (this test's body run for each): 1.91 mm (mean
+    # 1.57) at 0.8-1.1 m/s with reversals of up to 34 m/s^2. Before poses were read after the last substep
+    # (``env.STATE_READOUT_VERSION`` 2) the TCP was read 2 ms late, and the same loop read 5.25 mm.
     env = gym.make("PandaPickAndPlace-v0")
     base = env.unwrapped
     policy = _grasped_by_oracle(env, seed)
@@ -67,7 +67,7 @@ def test_grasped_cube_slips_less_than_6mm_in_2s_of_full_speed_carrying(tour, see
         slip = max(slip, float(np.linalg.norm(cube_in_hand() - start)))
         speeds.append(np.linalg.norm(robot.tcp_linear_velocity))
     assert np.mean(speeds) > 0.75  # m/s: the arm really moves at full speed
-    assert slip < 0.006
+    assert slip < 0.0025
     assert policy.skills.holds(cube.position)
 
 
