@@ -12,8 +12,10 @@ A seed file (``"schema": 1``) holds:
     the run's :class:`~baselines.rundir.RunConfig` (env, strategy, preset, thresholds, seed, budget, evaluation
     protocol, training envs, plugins);
 ``provenance``
-    ``dynamics_fingerprint`` and ``max_episode_steps`` of the env, ``backend``, ``commit``, ``versions``,
-    ``hardware``, ``device``, ``preset_values``, ``strategy_class``, ``created`` and ``wall_time_s``;
+    ``dynamics_fingerprint`` and ``max_episode_steps`` of the env, ``backend``, ``matmul_dtype`` (the
+    training's matrix-product dtype; evidence written before it was recorded lacks it and was float32),
+    ``commit``, ``versions``, ``hardware``, ``device``, ``preset_values``, ``strategy_class``, ``created`` and
+    ``wall_time_s``;
 ``evaluations``
     every evaluation of training: ``timesteps``, ``success_rate``, ``final_success_rate``, ``mean_return``,
     ``episodes``, ``eval_seed``, ``wall_time_s`` and ``outcomes``, one ``[env_seed, index, success,
@@ -42,6 +44,7 @@ from panda_precision_bench.precision import positive_number_problem
 __all__ = [
     "SCHEMA",
     "Entry",
+    "backend_label",
     "check_evidence",
     "entry_key",
     "entry_name",
@@ -52,9 +55,12 @@ __all__ = [
 
 SCHEMA = 1
 #: Fields of the configuration that every seed of an entry shares, and that name the entry with
-#: :data:`PROVENANCE_KEY`: a different evaluation protocol, budget, backend or dynamics is another entry.
+#: :data:`PROVENANCE_KEY`: a different evaluation protocol, budget, backend, matmul dtype or dynamics is
+#: another entry.
 CONFIG_KEY = tuple(f.name for f in fields(RunConfig) if f.name != "seed")
-PROVENANCE_KEY = ("backend", "dynamics_fingerprint", "max_episode_steps")
+PROVENANCE_KEY = ("backend", "matmul_dtype", "dynamics_fingerprint", "max_episode_steps")
+#: Provenance fields that older evidence lacks, with the value they had then.
+_PROVENANCE_DEFAULTS = {"matmul_dtype": "float32"}
 _PROVENANCE_FIELDS = {
     "dynamics_fingerprint": str,
     "max_episode_steps": int,
@@ -91,6 +97,7 @@ def evidence_from_run(run: RunDir) -> dict[str, Any]:
     if missing:
         raise UserError(f"{run.path}: config.json lacks {', '.join(missing)} (made by an older ppb train?)")
     provenance = {name: config_json[name] for name in _PROVENANCE_FIELDS if name != "wall_time_s"}
+    provenance["matmul_dtype"] = config_json.get("matmul_dtype", _PROVENANCE_DEFAULTS["matmul_dtype"])
     provenance["wall_time_s"] = rows[-1]["wall_time_s"] if rows else 0.0
     return {
         "schema": SCHEMA,
@@ -228,6 +235,7 @@ def _check_evaluation(
 def check_evidence(doc: Any, where: str) -> list[str]:
     """Everything wrong with the seed file ``doc`` (empty if it is valid), each problem naming ``where`` and
     the field."""
+    from baselines.mixed_precision import MATMUL_DTYPES
     from baselines.training import BACKENDS
 
     problems: list[str] = []
@@ -246,6 +254,9 @@ def check_evidence(doc: Any, where: str) -> list[str]:
             )
     if provenance.get("backend") not in BACKENDS:
         problems.append(f"{where}: provenance.backend: unknown backend {provenance.get('backend')!r}")
+    matmul_dtype = provenance.get("matmul_dtype", _PROVENANCE_DEFAULTS["matmul_dtype"])
+    if matmul_dtype not in MATMUL_DTYPES:
+        problems.append(f"{where}: provenance.matmul_dtype: unknown dtype {matmul_dtype!r}")
     if not re.fullmatch(r"[0-9a-f]{16}", str(provenance.get("dynamics_fingerprint"))):
         problems.append(f"{where}: provenance.dynamics_fingerprint: not 16 hex digits")
     max_steps = provenance.get("max_episode_steps") if _is(provenance.get("max_episode_steps"), int) else None
@@ -274,7 +285,14 @@ def entry_key(doc: dict[str, Any]) -> dict[str, Any]:
     """The fields that every seed of an entry shares and that name it."""
     key = {name: doc["config"][name] for name in CONFIG_KEY}
     key["plugins"] = list(key["plugins"])
-    return {**key, **{name: doc["provenance"][name] for name in PROVENANCE_KEY}}
+    provenance = {**_PROVENANCE_DEFAULTS, **doc["provenance"]}
+    return {**key, **{name: provenance[name] for name in PROVENANCE_KEY}}
+
+
+def backend_label(key: dict[str, Any]) -> str:
+    """``key``'s backend, with its matmul dtype where that is not float32 (``sb3``, ``sb3-bfloat16``)."""
+    dtype = key["matmul_dtype"]
+    return key["backend"] if dtype == _PROVENANCE_DEFAULTS["matmul_dtype"] else f"{key['backend']}-{dtype}"
 
 
 def entry_name(key: dict[str, Any]) -> str:
@@ -286,7 +304,7 @@ def entry_name(key: dict[str, Any]) -> str:
     return (
         f"{key['env_id']}_d{key['distance_threshold']:g}{rotation}_{key['strategy']}_{key['preset']}"
         f"_{key['timesteps']}steps_eval{key['eval_freq']}x{key['eval_episodes']}_envs{key['n_envs']}{plugins}"
-        f"_{key['backend']}_{key['dynamics_fingerprint']}_T{key['max_episode_steps']}"
+        f"_{backend_label(key)}_{key['dynamics_fingerprint']}_T{key['max_episode_steps']}"
     )
 
 

@@ -39,7 +39,15 @@ from typing import Any
 import numpy as np
 
 from baselines.errors import UserError, run_command
-from baselines.evidence import Entry, check_evidence, entry_key, evidence_from_run, read_entries, write_entry
+from baselines.evidence import (
+    Entry,
+    backend_label,
+    check_evidence,
+    entry_key,
+    evidence_from_run,
+    read_entries,
+    write_entry,
+)
 from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
 from baselines.rundir import RunConfig, RunDir, atomic_write_text
 from panda_precision_bench.precision import positive_number_problem
@@ -58,6 +66,7 @@ COLUMNS = (
     "n_envs",
     "plugins",
     "backend",
+    "matmul_dtype",
     "dynamics_fingerprint",
     "max_episode_steps",
     "seeds",
@@ -99,6 +108,7 @@ SPEC_KEYS = {
     "success_level",
     "plugins",
     "backend",
+    "matmul_dtype",
 }
 DEFAULT_LEVEL = 0.9
 #: The strategy every other one is compared with (the paper's baseline).
@@ -200,7 +210,7 @@ def _group_slug(group: dict[str, Entry]) -> str:
     digest = hashlib.sha256(json.dumps([str(key[name]) for name in GROUP_FIELDS]).encode()).hexdigest()[:6]
     return (
         f"{key['env_id']}_d{key['distance_threshold']:g}{rotation}_{key['preset']}_{key['timesteps']}steps"
-        f"_{key['backend']}_{digest}"
+        f"_{backend_label(key)}_{digest}"
     )
 
 
@@ -235,7 +245,7 @@ def _aggregate_scores(entries: Sequence[Entry]) -> dict[str, dict[str, np.ndarra
     for group in _groups(entries).values():
         if len(group) > 1:
             key = next(iter(group.values())).key
-            pools[f"{key['preset']}, {key['backend']}"].append(group)
+            pools[f"{key['preset']}, {backend_label(key)}"].append(group)
     aggregated = {}
     for pool, groups in sorted(pools.items()):
         strategies = sorted(set.intersection(*(set(g) for g in groups)))
@@ -287,7 +297,8 @@ def render_readme(
         "evaluation. *Steps to level*: the first evaluated env-step count at which the seed-mean success rate",
         "reaches the level (`never` within the budget). *Protocol*: evaluation every N steps x episodes per",
         "evaluation; *dynamics*: the env's dynamics fingerprint and episode length (`verify` marks rows whose",
-        "fingerprint differs from today's envs as stale). Rows of different presets, protocols, backends or",
+        "fingerprint differs from today's envs as stale); *backend*: the training backend, with the matrix-",
+        "product dtype where it is not float32. Rows of different presets, protocols, backends, matmul dtypes or",
         "dynamics are different entries, and results of different presets are not comparable.",
         "",
         "Add your own: train the seeds with `ppb train`, then `python -m baselines.leaderboard add RUN_DIR...`;",
@@ -302,7 +313,7 @@ def render_readme(
         dirty = " (dirty)" if row["dirty"] == "yes" else ""
         lines.append(
             f"| {row['env_id']} | {_thresholds(row)} | {row['strategy']} | {row['preset']} | {row['timesteps']} "
-            f"| {row['eval_freq']} x {row['eval_episodes']} | {row['backend']} "
+            f"| {row['eval_freq']} x {row['eval_episodes']} | {backend_label(row)} "
             f"| `{row['dynamics_fingerprint']}` T={row['max_episode_steps']} | {row['seeds']} "
             f"| {row['max_success_mean']:.2f} ± {row['max_success_std']:.2f} "
             f"| {_row_interval(row, 'max_success_iqm')} "
@@ -381,7 +392,7 @@ def _plot_figures(board: Path, entries: Sequence[Entry], scores: dict) -> None:
             for strategy, entry in sorted(group.items())
         }
         key = next(iter(group.values())).key
-        title = f"{key['env_id']} at {_thresholds(key)} [{key['preset']}, {key['backend']}]"
+        title = f"{key['env_id']} at {_thresholds(key)} [{key['preset']}, {backend_label(key)}]"
         plot_curve_panel(lines, title, figures / f"{_group_slug(group)}.png")
     for pool, by_strategy in scores.items():
         plot_performance_profiles(by_strategy, figures / _profile_name(pool), f"max success rate tau ({pool})")
@@ -435,6 +446,7 @@ def verify(board: Path) -> tuple[list[str], list[str]]:
 def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     """``(name, spec)`` from a spec file path or the name of a file in ``board/specs``, validated."""
     from baselines.envs import task_spec
+    from baselines.mixed_precision import DEFAULT_MATMUL_DTYPE, MATMUL_DTYPES
     from baselines.presets import PRESETS
     from baselines.training import BACKENDS, DEFAULT_BACKEND
 
@@ -477,6 +489,11 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     spec.setdefault("backend", DEFAULT_BACKEND)
     if spec["backend"] not in BACKENDS:
         raise UserError(f"spec {path}: unknown backend {spec['backend']!r}; known: {', '.join(BACKENDS)}")
+    spec.setdefault("matmul_dtype", DEFAULT_MATMUL_DTYPE)
+    if spec["matmul_dtype"] not in MATMUL_DTYPES:
+        raise UserError(
+            f"spec {path}: unknown matmul_dtype {spec['matmul_dtype']!r}; known: {', '.join(MATMUL_DTYPES)}"
+        )
     level = spec.get("success_level", DEFAULT_LEVEL)
     if not isinstance(level, (int, float)) or not 0 < level <= 1:
         raise UserError(f"spec {path}: success_level must be in (0, 1], got {level!r}")
@@ -541,7 +558,6 @@ def validate_runs(
     """The seed files of ``runs`` if every check passes; otherwise :class:`UserError` listing every rejected
     run with the field at fault."""
     from baselines.strategies import load_plugins
-    from baselines.training import run_matmul_dtype
 
     problems: list[str] = []
     docs: list[tuple[RunDir, dict[str, Any]]] = []
@@ -562,9 +578,6 @@ def validate_runs(
             problems.append(str(error))
             continue
         found = check_evidence(doc, str(run.path))
-        matmul_dtype = run_matmul_dtype(run)
-        if matmul_dtype != "float32":  # entries are not keyed by it yet, so such a run would join fp32 rows
-            found.append(f"{run.path}: matmul_dtype {matmul_dtype!r}: the leaderboard takes float32 runs only")
         commit = doc["provenance"].get("commit", "unknown")
         if _is_dirty(str(commit)) and not allow_dirty:
             found.append(f"{run.path}: provenance.commit: {commit} is dirty or unknown (--allow-dirty to add it)")
@@ -574,11 +587,10 @@ def validate_runs(
                 found.append(f"{run.path}: config.seed: {doc['config']['seed']} is not a seed of spec {name}")
             different = _differences(doc["config"], _spec_config(values, doc["config"]["seed"]))
             found += [f"{run.path}: config.{difference}" for difference in different]
-            backend = doc["provenance"].get("backend", "sb3")
-            if backend != values.get("backend", "sb3"):
-                found.append(
-                    f"{run.path}: provenance.backend {backend!r} (spec: {values.get('backend', 'sb3')!r})"
-                )
+            for name in ("backend", "matmul_dtype"):
+                if doc["provenance"][name] != values[name]:
+                    recorded = doc["provenance"][name]
+                    found.append(f"{run.path}: provenance.{name} {recorded!r} (spec: {values[name]!r})")
         problems += found
         if not found:
             docs.append((run, doc))
@@ -658,6 +670,7 @@ def _train_command(spec: dict[str, Any], seed: int, run_dir: Path, resume: bool,
         "--eval-episodes": config["eval_episodes"],
         "--n-envs": config["n_envs"],
         "--backend": spec["backend"],
+        "--matmul-dtype": spec["matmul_dtype"],
     }
     for flag, value in flags.items():
         if value is not None:
@@ -671,7 +684,7 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     """``"new"``, ``"resume"`` or ``"done"`` for a run directory of ``spec`` and ``seed``; :class:`UserError` if
     it holds a run whose configuration or dynamics differ from the spec's in any field."""
     from baselines.provenance import dynamics
-    from baselines.training import run_backend
+    from baselines.training import run_backend, run_matmul_dtype
 
     if not run.exists():
         return "new"
@@ -679,6 +692,8 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     different = _differences(config_json, _spec_config(spec, seed))
     if run_backend(run) != spec["backend"]:
         different.append(f"backend {run_backend(run)!r} (spec: {spec['backend']!r})")
+    if run_matmul_dtype(run) != spec["matmul_dtype"]:
+        different.append(f"matmul_dtype {run_matmul_dtype(run)!r} (spec: {spec['matmul_dtype']!r})")
     today = dynamics(spec["env_id"])
     different += [
         f"{name} {config_json.get(name)!r} (today's env: {value!r})"

@@ -47,15 +47,18 @@ def _save(figure, out: Path) -> None:
 
 
 def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "success_rate") -> None:
-    """One panel per (env, thresholds); in each, one line per (strategy, preset, backend): the mean ``metric``
-    over the runs' seeds against env steps, with a band of one (population) standard deviation."""
-    from baselines.training import run_backend
+    """One panel per (env, thresholds); in each, one line per (strategy, preset, backend with its matmul dtype
+    where not float32): the mean ``metric`` over the runs' seeds against env steps, with a band of one
+    (population) standard deviation."""
+    from baselines.evidence import backend_label
+    from baselines.training import run_backend, run_matmul_dtype
 
     panels: dict[tuple, dict[tuple, list[RunDir]]] = defaultdict(lambda: defaultdict(list))
     for run in runs:
         config = run.read_config()
         panel = (config.env_id, config.distance_threshold, config.rotation_threshold)
-        panels[panel][(config.strategy, config.preset, run_backend(run))].append(run)
+        backend = backend_label({"backend": run_backend(run), "matmul_dtype": run_matmul_dtype(run)})
+        panels[panel][(config.strategy, config.preset, backend)].append(run)
     figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), squeeze=False)
     for axis, ((env_id, distance, rotation), groups) in zip(axes[0], sorted(panels.items()), strict=True):
         lines = {

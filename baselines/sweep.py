@@ -283,8 +283,13 @@ def run_config(grid: Grid, env_id: str, strategy: str, threshold: float, seed: i
     )
 
 
-def run_state(path: Path, wanted: Any) -> tuple[str, str]:
-    """``(state, problem)`` of the run directory ``path`` that should hold the RunConfig ``wanted``."""
+#: What ``ppb train`` records for a run trained without ``--backend`` / ``--matmul-dtype``.
+TRAIN_DEFAULTS = {"backend": "sb3", "matmul_dtype": "float32"}
+
+
+def run_state(path: Path, wanted: Any, settings: dict[str, str] | None = None) -> tuple[str, str]:
+    """``(state, problem)`` of the run directory ``path`` that should hold the RunConfig ``wanted``, trained
+    with the ``settings`` given (``backend``, ``matmul_dtype``: a run recorded with others is a conflict)."""
     from baselines.rundir import RunDir
 
     run = RunDir(path)
@@ -302,6 +307,11 @@ def run_state(path: Path, wanted: Any) -> tuple[str, str]:
     ]
     if have.timesteps > wanted.timesteps:
         different.append(f"timesteps={have.timesteps}, more than {wanted.timesteps}")
+    if settings:
+        recorded = {**TRAIN_DEFAULTS, **run.read_config_json()}
+        for name, value in settings.items():
+            if recorded[name] != value:
+                different.append(f"{name}={recorded[name]!r}, not {value!r}")
     if different:
         return "conflict", f"{path} holds a different run ({'; '.join(different)}): move it away or change --out"
     rows = metrics["evaluations"]
@@ -310,14 +320,15 @@ def run_state(path: Path, wanted: Any) -> tuple[str, str]:
     return "resume", ""
 
 
-def plan(grid: Grid, out: Path) -> list[Run]:
-    """Every run of ``grid`` under ``out`` with its state, ordered seed by seed (the first seed of every
-    configuration, then the second, ...) so that an interrupted sweep leaves comparable partial results."""
+def plan(grid: Grid, out: Path, settings: dict[str, str] | None = None) -> list[Run]:
+    """Every run of ``grid`` under ``out`` with its state (:func:`run_state` with ``settings``), ordered seed by
+    seed (the first seed of every configuration, then the second, ...) so that an interrupted sweep leaves
+    comparable partial results."""
     runs = []
     for seed, env_id, strategy, threshold in product(grid.seeds, grid.envs, grid.strategies, grid.thresholds):
         path = (out / env_id / strategy / f"d{threshold:g}" / f"seed{seed}").absolute()
         config = run_config(grid, env_id, strategy, threshold, seed)
-        runs.append(Run(path, config, *run_state(path, config)))
+        runs.append(Run(path, config, *run_state(path, config, settings)))
     return runs
 
 
@@ -385,14 +396,12 @@ def _die_with_parent() -> Callable[[], None] | None:
     return lambda: prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
 
 
-def start_training(run: Run, device: str, threads: int, backend: str | None = None) -> subprocess.Popen:
-    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads (and ``--backend
-    backend`` if given: a resumed run of another backend then fails), appending its stdout and stderr to
-    ``run.log``."""
+def start_training(run: Run, device: str, threads: int, train_flags: Sequence[str] = ()) -> subprocess.Popen:
+    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads and the flags
+    ``train_flags`` that every run of the sweep shares (:func:`shared_train_flags`; a resumed run whose
+    recorded backend or matmul dtype differs then fails), appending its stdout and stderr to ``run.log``."""
     command = [sys.executable, "-m", "baselines.commands.train", *run.train_args()]
-    command += ["--device", device, "--torch-threads", str(threads), "--no-progress"]
-    if backend is not None:
-        command += ["--backend", backend]
+    command += ["--device", device, "--torch-threads", str(threads), "--no-progress", *train_flags]
     run.log.parent.mkdir(parents=True, exist_ok=True)
     with open(run.log, "a", encoding="utf-8") as log:
         log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} sweep: {' '.join(command)}\n")
@@ -435,7 +444,7 @@ class Progress:
 
 
 def run_local(
-    todo: Sequence[Run], jobs: int, device: str, progress: Progress, backend: str | None = None
+    todo: Sequence[Run], jobs: int, device: str, progress: Progress, train_flags: Sequence[str] = ()
 ) -> dict[Path, str]:
     """Train ``todo`` as subprocesses, ``jobs`` at a time, one thread each; ``{path: problem}`` of the failed."""
     pending = list(reversed(todo))
@@ -446,7 +455,7 @@ def run_local(
         while pending or running:
             while pending and len(running) < jobs:
                 run = pending.pop()
-                running[start_training(run, device, threads=1, backend=backend)] = run
+                running[start_training(run, device, threads=1, train_flags=train_flags)] = run
             for process in [p for p in running if p.poll() is not None]:
                 run = running.pop(process)
                 if process.returncode == 0:
@@ -475,12 +484,12 @@ def _ray_trial(config: dict[str, Any]) -> dict[str, int]:
     trial = config["trial"]
     path = Path(trial["path"])
     wanted = RunConfig.from_json(trial["config"])
-    run = Run(path, wanted, *run_state(path, wanted))
+    run = Run(path, wanted, *run_state(path, wanted, trial["settings"]))
     if run.state == "done":
         return {"returncode": 0}
     if run.state == "conflict":
         return {"returncode": 2}
-    process = start_training(run, trial["device"], trial["threads"], trial.get("backend"))
+    process = start_training(run, trial["device"], trial["threads"], trial["train_flags"])
     try:
         returncode = process.wait()
     finally:
@@ -512,7 +521,8 @@ def run_ray(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: 
             "config": run.config.to_json(),
             "device": args.device,
             "threads": threads,
-            "backend": args.backend,
+            "train_flags": shared_train_flags(args),
+            "settings": train_settings(args),
         }
         for run in todo
     ]
@@ -605,6 +615,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="training backend of the runs, passed to ppb train (default: ppb train's, sb3; a run already "
         "trained with another backend fails)",
     )
+    parser.add_argument(
+        "--matmul-dtype",
+        choices=("float32", "bfloat16"),
+        help="matrix-product dtype of the gradient steps, passed to ppb train (default: ppb train's, float32; a "
+        "run already trained with another dtype fails)",
+    )
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local (default) or ray")
     parser.add_argument(
         "--jobs",
@@ -661,7 +677,7 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.executor == "ray" and not args.dry_run:
         import_ray()  # fail before training anything
     out = Path(args.out)
-    runs = plan(grid, out)
+    runs = plan(grid, out, train_settings(args))
     if args.dry_run:
         print_plan(runs, grid, _parallel(args))
         return 0
@@ -672,8 +688,20 @@ def _sweep(args: argparse.Namespace) -> int:
     if todo and args.executor == "ray":
         failed.update(run_ray(todo, args, out, progress))
     elif todo:
-        failed.update(run_local(todo, _parallel(args), args.device, progress, args.backend))
+        failed.update(run_local(todo, _parallel(args), args.device, progress, shared_train_flags(args)))
     return report(runs, failed)
+
+
+def train_settings(args: argparse.Namespace) -> dict[str, str]:
+    """The training settings given to the sweep (``backend``, ``matmul_dtype``), which every run must have."""
+    given = {"backend": args.backend, "matmul_dtype": args.matmul_dtype}
+    return {name: value for name, value in given.items() if value is not None}
+
+
+def shared_train_flags(args: argparse.Namespace) -> list[str]:
+    """The ``ppb train`` flags of :func:`train_settings` that every run of the sweep gets."""
+    settings = train_settings(args)
+    return [part for name, value in settings.items() for part in (f"--{name.replace('_', '-')}", value)]
 
 
 def _parallel(args: argparse.Namespace) -> int:

@@ -3,7 +3,9 @@
 1. Training: for each preset and each backend (``--backends``: ``sb3``, PyTorch, and ``sbx``, Jax), collect
    ``learning_starts`` random steps and ``--warmup`` training steps (untimed: sbx compiles its update there),
    then time ``--steps`` env steps with training (one gradient step per env step) and report env steps per
-   second, side by side with the ``sbx / sb3`` ratio. ``--threads`` limits torch and XLA alike
+   second, side by side with the ``sbx / sb3`` ratio. Each backend trains once per ``--matmul-dtypes`` entry
+   (``float32``, and ``bfloat16``: :mod:`baselines.mixed_precision`, rows ``sb3+bfloat16`` and
+   ``sbx+bfloat16``), with each backend's bfloat16 / float32 ratio. ``--threads`` limits torch and XLA alike
    (``baselines.training.limit_jax_threads``). Beside each rate: the FLOPs of one gradient step
    (:func:`gradient_step_flops`) and the share of the compute limit reached, the limit being the measured
    float32 matrix-product peak of the same threads divided by those FLOPs.
@@ -205,7 +207,7 @@ def main() -> None:
     parser.add_argument(
         "--matmul-dtypes",
         default="float32,bfloat16",
-        help="matrix-product precisions of the sb3 trainings (default float32,bfloat16; sbx: float32 only)",
+        help="comma-separated matrix-product precisions, for every backend (default float32,bfloat16)",
     )
     parser.add_argument("--fill-steps", type=int, default=20_000, help="transitions in the sampled buffer")
     parser.add_argument("--batch-sizes", default="256,2048", help="comma-separated sample batch sizes")
@@ -248,7 +250,7 @@ def main() -> None:
             report["training"][preset] = {}
             flops = gradient_step_flops(preset, spec.obs_dim + 2 * spec.goal_dim, spec.action_dim)
             for backend in backends:
-                for dtype in dtypes if backend == "sb3" else ["float32"]:  # sbx: float32 only
+                for dtype in dtypes:
                     name = backend if dtype == "float32" else f"{backend}+{dtype}"
                     rates = training_throughput(
                         args.env, preset, args.steps, args.device, backend, args.warmup, dtype
@@ -267,10 +269,14 @@ def main() -> None:
                         flush=True,
                     )
             rates = report["training"][preset]
-            if "sb3+bfloat16" in rates:
-                ratio = rates["sb3+bfloat16"]["train_steps_per_s"] / rates["sb3"]["train_steps_per_s"]
-                rates["bfloat16_over_float32"] = ratio
-                print(f"preset {preset:>8}: sb3 bfloat16 / float32 matmuls = {ratio:.2f}", flush=True)
+            bfloat16_ratios = []
+            for backend in backends:
+                if f"{backend}+bfloat16" in rates and backend in rates:
+                    ratio = rates[f"{backend}+bfloat16"]["train_steps_per_s"] / rates[backend]["train_steps_per_s"]
+                    rates[f"{backend}_bfloat16_over_float32"] = ratio
+                    bfloat16_ratios.append(f"{backend} {ratio:.2f}")
+            if bfloat16_ratios:
+                print(f"preset {preset:>8}: bfloat16 / float32 matmuls: {', '.join(bfloat16_ratios)}", flush=True)
             if "sb3" in rates and "sbx" in rates:
                 ratio = rates["sbx"]["train_steps_per_s"] / rates["sb3"]["train_steps_per_s"]
                 rates["sbx_over_sb3"] = ratio

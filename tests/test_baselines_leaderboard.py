@@ -12,7 +12,8 @@ import pytest
 
 from baselines import leaderboard
 from baselines.commands import evaluate, train
-from baselines.evidence import check_evidence, evidence_from_run
+from baselines.errors import UserError
+from baselines.evidence import check_evidence, entry_key, evidence_from_run
 from baselines.rundir import RunDir
 
 #: A tiny protocol: 400 steps (before learning starts, so each run takes seconds), 3 episodes every 200.
@@ -173,7 +174,9 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     (board / "specs" / "reach_sbx.json").write_text(json.dumps({**spec, "eval_episodes": 3, "backend": "sbx"}))
     assert _add(board, str(_copy(trained, "seed0", tmp_path / "sbx").path), "--spec", "reach_sbx") == 2
     assert "provenance.backend 'sb3' (spec: 'sbx')" in capsys.readouterr().err
-    command = leaderboard._train_command({**spec, "backend": "sbx"}, 0, tmp_path / "run", False, "cpu")
+    command = leaderboard._train_command(
+        leaderboard.load_spec(board, "reach_sbx")[1], 0, tmp_path / "run", False, "cpu"
+    )
     assert command[command.index("--backend") + 1] == "sbx"
     for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
                          ({"preset": "huge"}, "unknown preset"),
@@ -181,6 +184,53 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
         (board / "specs" / "bad.json").write_text(json.dumps({**spec, **bad}))
         assert _add(board, str(first.path), "--spec", "bad") == 2
         assert message in capsys.readouterr().err
+
+
+def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = tmp_path / "board"
+    (board / "specs").mkdir(parents=True)
+    spec = {"env_id": "PandaReach-v0", "strategy": "future", "preset": "small", "distance_threshold": 0.05,
+            "seeds": [0, 1], "timesteps": 400, "eval_freq": 200, "eval_episodes": 3}  # fmt: skip
+    (board / "specs" / "reach.json").write_text(json.dumps(spec))
+    (board / "specs" / "reach_bf16.json").write_text(json.dumps({**spec, "matmul_dtype": "bfloat16"}))
+    float32 = _copy(trained, "seed0", tmp_path / "float32")
+    bf16 = _copy(trained, "seed0", tmp_path / "bf16")
+    _edit_config(bf16, matmul_dtype="bfloat16")  # 400 steps end before learning starts: the same outcomes
+
+    assert _add(board, str(bf16.path), "--spec", "reach") == 2
+    assert f"{bf16.path}: provenance.matmul_dtype 'bfloat16' (spec: 'float32')" in capsys.readouterr().err
+    assert _add(board, str(float32.path), "--spec", "reach_bf16") == 2
+    assert "provenance.matmul_dtype 'float32' (spec: 'bfloat16')" in capsys.readouterr().err
+    assert _add(board, str(float32.path), "--spec", "reach") == 0
+    assert _add(board, str(bf16.path), "--spec", "reach_bf16") == 0  # seed 0 again, but another entry
+    rows = {row["matmul_dtype"]: row for row in _rows(board)}
+    assert rows.keys() == {"float32", "bfloat16"}
+    assert "_sb3_" in rows["float32"]["entry"] and "_sb3-bfloat16_" in rows["bfloat16"]["entry"]
+    assert rows["float32"]["max_success_mean"] == rows["bfloat16"]["max_success_mean"]
+    readme = (board / "README.md").read_text()
+    assert "| sb3-bfloat16 |" in readme and "| sb3 |" in readme
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
+
+    loaded = leaderboard.load_spec(board, "reach_bf16")[1]
+    command = leaderboard._train_command(loaded, 0, tmp_path / "run", False, "cpu")
+    assert command[command.index("--matmul-dtype") + 1] == "bfloat16"
+    with pytest.raises(UserError, match="matmul_dtype 'float32' \\(spec: 'bfloat16'\\)"):
+        leaderboard._run_state(float32, loaded, 0)  # a float32 run is never reused for a bfloat16 spec
+    (board / "specs" / "bad.json").write_text(json.dumps({**spec, "matmul_dtype": "float16"}))
+    with pytest.raises(UserError, match="unknown matmul_dtype 'float16'"):
+        leaderboard.load_spec(board, "bad")
+
+
+def test_evidence_without_a_matmul_dtype_reads_as_float32(trained: Path, tmp_path: Path) -> None:
+    doc = evidence_from_run(_copy(trained, "seed0", tmp_path))
+    assert doc["provenance"]["matmul_dtype"] == "float32"
+    del doc["provenance"]["matmul_dtype"]  # evidence written before the field existed
+    assert check_evidence(doc, "old") == []
+    assert entry_key(doc)["matmul_dtype"] == "float32"
+    doc["provenance"]["matmul_dtype"] = "float8"
+    assert check_evidence(doc, "bad") == ["bad: provenance.matmul_dtype: unknown dtype 'float8'"]
 
 
 def test_verify_recomputes_every_row_and_marks_stale_dynamics(

@@ -217,6 +217,27 @@ def test_killed_sweep_resumes_then_skips(tmp_path, capsys):
     assert [log.read_text() for log in logs] == before  # no training started
 
 
+def test_backend_and_matmul_dtype_reach_every_run_and_are_checked(tmp_path, capsys):
+    """The sweep passes --matmul-dtype to every training, and a finished run recorded with another backend or
+    dtype than the sweep asks for is a conflict, never counted as done."""
+    assert (
+        sweep.main([*TINY, "--seeds", "0", "--matmul-dtype", "bfloat16", "--jobs", "1", "--out", str(tmp_path)])
+        == 0
+    )
+    assert RunDir(run_path(tmp_path, 0)).read_config_json()["matmul_dtype"] == "bfloat16"
+    assert "--matmul-dtype bfloat16" in run_path(tmp_path, 0).with_name("seed0.log").read_text()
+    capsys.readouterr()
+    cases = [(["--matmul-dtype", "bfloat16", "--backend", "sb3"], "done    "), ([], "done    "),
+             (["--matmul-dtype", "float32"], "conflict"), (["--backend", "sbx"], "conflict")]  # fmt: skip
+    for flags, state in cases:
+        assert sweep.main([*TINY, "--seeds", "0", *flags, "--out", str(tmp_path), "--dry-run"]) == 0
+        assert f"{state} PandaReach-v0/future/d0.05/seed0" in capsys.readouterr().out
+    assert sweep.main([*TINY, "--seeds", "0", "--matmul-dtype", "float32", "--out", str(tmp_path)]) == 1
+    assert "matmul_dtype='bfloat16', not 'float32'" in capsys.readouterr().err
+    assert sweep.main([*TINY, "--seeds", "0", "--backend", "sbx", "--out", str(tmp_path), "--dry-run"]) == 0
+    assert "backend='sb3', not 'sbx'" in capsys.readouterr().out
+
+
 def test_missing_ray_is_one_clear_error(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # makes ``import ray`` fail
     assert sweep.main([*TINY, "--out", str(tmp_path), "--executor", "ray"]) == 2

@@ -94,7 +94,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--matmul-dtype",
         choices=("float32", "bfloat16"),
         help="matrix-product precision of a new run's gradient steps: float32 (default) or bfloat16 (mixed "
-        "precision, float32 weights and losses; sb3 backend only); with --resume the run's own",
+        "precision, float32 weights and losses; either backend); with --resume the run's own",
     )
     parser.add_argument(
         "--device",
