@@ -135,7 +135,10 @@ class PosePusher:
     #: Share of the env's distance and rotation thresholds within which the pusher stops.
     hold_fraction = 0.5
     #: TCP travel (m) per step at a full action at low speed: a held action of 0.1 moved it 4.8 mm per
-    #: step, 0.24 moved it 11.3 mm, stopping within 0.3 mm.
+    #: step, 0.24 moved it 11.3 mm, stopping within 0.3 mm, with the TCP read 2 ms late; read on time
+    #: (``env.STATE_READOUT_VERSION`` 2) 5.1 and 12.2 mm. Over seeds 0-99 at 5 cm / 0.3 rad, 0.048, 0.0495 and
+    #: 0.051 solved Flip 88, 85 and 92% and PushAndRotate 93, 88 and 89%: no trend beyond the episodes'
+    #: noise, so the value the oracles were tuned with stays.
     hand_step = 0.048
     #: A stroke ends once the TCP is this close (m) to its end, or after its planned steps and this many more
     #: (a blocked hand does not go on pushing).
