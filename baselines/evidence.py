@@ -38,6 +38,7 @@ from typing import Any
 
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, MAX_EVAL_ENVS
+from baselines.mixed_precision import DEFAULT_MATMUL_DTYPE, MATMUL_DTYPES
 from baselines.rundir import RunConfig, RunDir, atomic_write_json
 from panda_precision_bench.precision import positive_number_problem
 
@@ -60,7 +61,7 @@ SCHEMA = 1
 CONFIG_KEY = tuple(f.name for f in fields(RunConfig) if f.name != "seed")
 PROVENANCE_KEY = ("backend", "matmul_dtype", "dynamics_fingerprint", "max_episode_steps")
 #: Provenance fields that older evidence lacks, with the value they had then.
-_PROVENANCE_DEFAULTS = {"matmul_dtype": "float32"}
+_PROVENANCE_DEFAULTS = {"matmul_dtype": DEFAULT_MATMUL_DTYPE}
 _PROVENANCE_FIELDS = {
     "dynamics_fingerprint": str,
     "max_episode_steps": int,
@@ -235,7 +236,6 @@ def _check_evaluation(
 def check_evidence(doc: Any, where: str) -> list[str]:
     """Everything wrong with the seed file ``doc`` (empty if it is valid), each problem naming ``where`` and
     the field."""
-    from baselines.mixed_precision import MATMUL_DTYPES
     from baselines.training import BACKENDS
 
     problems: list[str] = []
@@ -292,7 +292,7 @@ def entry_key(doc: dict[str, Any]) -> dict[str, Any]:
 def backend_label(key: dict[str, Any]) -> str:
     """``key``'s backend, with its matmul dtype where that is not float32 (``sb3``, ``sb3-bfloat16``)."""
     dtype = key["matmul_dtype"]
-    return key["backend"] if dtype == _PROVENANCE_DEFAULTS["matmul_dtype"] else f"{key['backend']}-{dtype}"
+    return key["backend"] if dtype == DEFAULT_MATMUL_DTYPE else f"{key['backend']}-{dtype}"
 
 
 def entry_name(key: dict[str, Any]) -> str:

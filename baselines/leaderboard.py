@@ -690,10 +690,9 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
         return "new"
     config_json = run.read_config_json()
     different = _differences(config_json, _spec_config(spec, seed))
-    if run_backend(run) != spec["backend"]:
-        different.append(f"backend {run_backend(run)!r} (spec: {spec['backend']!r})")
-    if run_matmul_dtype(run) != spec["matmul_dtype"]:
-        different.append(f"matmul_dtype {run_matmul_dtype(run)!r} (spec: {spec['matmul_dtype']!r})")
+    for name, recorded in (("backend", run_backend(run)), ("matmul_dtype", run_matmul_dtype(run))):
+        if recorded != spec[name]:
+            different.append(f"{name} {recorded!r} (spec: {spec[name]!r})")
     today = dynamics(spec["env_id"])
     different += [
         f"{name} {config_json.get(name)!r} (today's env: {value!r})"

@@ -283,10 +283,6 @@ def run_config(grid: Grid, env_id: str, strategy: str, threshold: float, seed: i
     )
 
 
-#: What ``ppb train`` records for a run trained without ``--backend`` / ``--matmul-dtype``.
-TRAIN_DEFAULTS = {"backend": "sb3", "matmul_dtype": "float32"}
-
-
 def run_state(path: Path, wanted: Any, settings: dict[str, str] | None = None) -> tuple[str, str]:
     """``(state, problem)`` of the run directory ``path`` that should hold the RunConfig ``wanted``, trained
     with the ``settings`` given (``backend``, ``matmul_dtype``: a run recorded with others is a conflict)."""
@@ -308,7 +304,9 @@ def run_state(path: Path, wanted: Any, settings: dict[str, str] | None = None) -
     if have.timesteps > wanted.timesteps:
         different.append(f"timesteps={have.timesteps}, more than {wanted.timesteps}")
     if settings:
-        recorded = {**TRAIN_DEFAULTS, **run.read_config_json()}
+        from baselines.training import run_backend, run_matmul_dtype
+
+        recorded = {"backend": run_backend(run), "matmul_dtype": run_matmul_dtype(run)}
         for name, value in settings.items():
             if recorded[name] != value:
                 different.append(f"{name}={recorded[name]!r}, not {value!r}")

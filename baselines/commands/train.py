@@ -162,22 +162,17 @@ def _absolute(plugin: str) -> str:
 
 def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
     """With --resume, run-defining flags may only repeat the run's values."""
-    config = run_dir.read_config().to_json()
-    given = {key: getattr(args, key) for key in (*DEFAULTS, "env_id", "distance_threshold", "rotation_threshold")}
+    from baselines.training import run_backend, run_matmul_dtype
+
+    config = {**run_dir.read_config().to_json(), "backend": run_backend(run_dir)}
+    config["matmul_dtype"] = run_matmul_dtype(run_dir)
+    keys = (*DEFAULTS, "env_id", "distance_threshold", "rotation_threshold", "backend", "matmul_dtype")
+    given = {key: getattr(args, key) for key in keys}
     if args.plugins:
         given["plugins"] = [_absolute(plugin) for plugin in args.plugins]
     for key, value in given.items():
         if value is not None and value != config[key]:
             raise UserError(f"--resume: the run in {run_dir.path} has {key}={config[key]!r}, not {value!r}")
-    recorded = run_dir.read_config_json()
-    backend = recorded.get("backend", "sb3")
-    if args.backend is not None and args.backend != backend:
-        raise UserError(f"--resume: the run in {run_dir.path} has backend={backend!r}, not {args.backend!r}")
-    dtype = recorded.get("matmul_dtype", "float32")
-    if args.matmul_dtype is not None and args.matmul_dtype != dtype:
-        raise UserError(
-            f"--resume: the run in {run_dir.path} has matmul_dtype={dtype!r}, not {args.matmul_dtype!r}"
-        )
 
 
 def _train(args: argparse.Namespace) -> int:
