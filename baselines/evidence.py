@@ -12,10 +12,10 @@ A seed file (``"schema": 1``) holds:
     the run's :class:`~baselines.rundir.RunConfig` (env, strategy, preset, thresholds, seed, budget, evaluation
     protocol, training envs, plugins);
 ``provenance``
-    ``dynamics_fingerprint`` and ``max_episode_steps`` of the env, ``backend``, ``matmul_dtype`` (the
-    training's matrix-product dtype; evidence written before it was recorded lacks it and was float32),
-    ``commit``, ``versions``, ``hardware``, ``device``, ``preset_values``, ``strategy_class``, ``created`` and
-    ``wall_time_s``;
+    ``dynamics_fingerprint`` and ``max_episode_steps`` of the env, the run settings ``backend``,
+    ``matmul_dtype`` and ``network_init`` (:mod:`baselines.run_settings`; evidence written before one was
+    recorded lacks it and reads the value of its time), ``commit``, ``versions``, ``hardware``, ``device``,
+    ``preset_values``, ``strategy_class``, ``created`` and ``wall_time_s``;
 ``evaluations``
     every evaluation of training: ``timesteps``, ``success_rate``, ``final_success_rate``, ``mean_return``,
     ``episodes``, ``eval_seed``, ``wall_time_s`` and ``outcomes``, one ``[env_seed, index, success,
@@ -38,14 +38,13 @@ from typing import Any
 
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, MAX_EVAL_ENVS
-from baselines.mixed_precision import DEFAULT_MATMUL_DTYPE, MATMUL_DTYPES
+from baselines.run_settings import SETTINGS, recorded_settings, settings_label, settings_problems
 from baselines.rundir import RunConfig, RunDir, atomic_write_json
 from panda_precision_bench.precision import positive_number_problem
 
 __all__ = [
     "SCHEMA",
     "Entry",
-    "backend_label",
     "check_evidence",
     "entry_key",
     "entry_name",
@@ -56,12 +55,9 @@ __all__ = [
 
 SCHEMA = 1
 #: Fields of the configuration that every seed of an entry shares, and that name the entry with
-#: :data:`PROVENANCE_KEY`: a different evaluation protocol, budget, backend, matmul dtype or dynamics is
-#: another entry.
+#: :data:`PROVENANCE_KEY`: a different evaluation protocol, budget, run setting or dynamics is another entry.
 CONFIG_KEY = tuple(f.name for f in fields(RunConfig) if f.name != "seed")
-PROVENANCE_KEY = ("backend", "matmul_dtype", "dynamics_fingerprint", "max_episode_steps")
-#: Provenance fields that older evidence lacks, with the value they had then.
-_PROVENANCE_DEFAULTS = {"matmul_dtype": DEFAULT_MATMUL_DTYPE}
+PROVENANCE_KEY = (*SETTINGS, "dynamics_fingerprint", "max_episode_steps")
 _PROVENANCE_FIELDS = {
     "dynamics_fingerprint": str,
     "max_episode_steps": int,
@@ -98,7 +94,7 @@ def evidence_from_run(run: RunDir) -> dict[str, Any]:
     if missing:
         raise UserError(f"{run.path}: config.json lacks {', '.join(missing)} (made by an older ppb train?)")
     provenance = {name: config_json[name] for name in _PROVENANCE_FIELDS if name != "wall_time_s"}
-    provenance["matmul_dtype"] = config_json.get("matmul_dtype", _PROVENANCE_DEFAULTS["matmul_dtype"])
+    provenance.update(recorded_settings(config_json))
     provenance["wall_time_s"] = rows[-1]["wall_time_s"] if rows else 0.0
     return {
         "schema": SCHEMA,
@@ -236,8 +232,6 @@ def _check_evaluation(
 def check_evidence(doc: Any, where: str) -> list[str]:
     """Everything wrong with the seed file ``doc`` (empty if it is valid), each problem naming ``where`` and
     the field."""
-    from baselines.training import BACKENDS
-
     problems: list[str] = []
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
         return [f"{where}: not a schema {SCHEMA} evidence file"]
@@ -252,11 +246,7 @@ def check_evidence(doc: Any, where: str) -> list[str]:
             problems.append(
                 f"{where}: provenance.{name}: expected {_type_name(kind)}, got {provenance.get(name)!r}"
             )
-    if provenance.get("backend") not in BACKENDS:
-        problems.append(f"{where}: provenance.backend: unknown backend {provenance.get('backend')!r}")
-    matmul_dtype = provenance.get("matmul_dtype", _PROVENANCE_DEFAULTS["matmul_dtype"])
-    if matmul_dtype not in MATMUL_DTYPES:
-        problems.append(f"{where}: provenance.matmul_dtype: unknown dtype {matmul_dtype!r}")
+    problems += [f"{where}: provenance.{problem}" for problem in settings_problems(recorded_settings(provenance))]
     if not re.fullmatch(r"[0-9a-f]{16}", str(provenance.get("dynamics_fingerprint"))):
         problems.append(f"{where}: provenance.dynamics_fingerprint: not 16 hex digits")
     max_steps = provenance.get("max_episode_steps") if _is(provenance.get("max_episode_steps"), int) else None
@@ -285,14 +275,8 @@ def entry_key(doc: dict[str, Any]) -> dict[str, Any]:
     """The fields that every seed of an entry shares and that name it."""
     key = {name: doc["config"][name] for name in CONFIG_KEY}
     key["plugins"] = list(key["plugins"])
-    provenance = {**_PROVENANCE_DEFAULTS, **doc["provenance"]}
+    provenance = {**doc["provenance"], **recorded_settings(doc["provenance"])}
     return {**key, **{name: provenance[name] for name in PROVENANCE_KEY}}
-
-
-def backend_label(key: dict[str, Any]) -> str:
-    """``key``'s backend, with its matmul dtype where that is not float32 (``sb3``, ``sb3-bfloat16``)."""
-    dtype = key["matmul_dtype"]
-    return key["backend"] if dtype == DEFAULT_MATMUL_DTYPE else f"{key['backend']}-{dtype}"
 
 
 def entry_name(key: dict[str, Any]) -> str:
@@ -304,7 +288,7 @@ def entry_name(key: dict[str, Any]) -> str:
     return (
         f"{key['env_id']}_d{key['distance_threshold']:g}{rotation}_{key['strategy']}_{key['preset']}"
         f"_{key['timesteps']}steps_eval{key['eval_freq']}x{key['eval_episodes']}_envs{key['n_envs']}{plugins}"
-        f"_{backend_label(key)}_{key['dynamics_fingerprint']}_T{key['max_episode_steps']}"
+        f"_{settings_label(key)}_{key['dynamics_fingerprint']}_T{key['max_episode_steps']}"
     )
 
 

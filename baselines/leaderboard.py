@@ -41,7 +41,6 @@ import numpy as np
 from baselines.errors import UserError, run_command
 from baselines.evidence import (
     Entry,
-    backend_label,
     check_evidence,
     entry_key,
     evidence_from_run,
@@ -49,6 +48,7 @@ from baselines.evidence import (
     write_entry,
 )
 from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
+from baselines.run_settings import SETTINGS, new_run_settings, recorded_settings, settings_label, settings_problems
 from baselines.rundir import RunConfig, RunDir, atomic_write_text
 from panda_precision_bench.precision import positive_number_problem
 
@@ -65,8 +65,7 @@ COLUMNS = (
     "eval_episodes",
     "n_envs",
     "plugins",
-    "backend",
-    "matmul_dtype",
+    *SETTINGS,
     "dynamics_fingerprint",
     "max_episode_steps",
     "seeds",
@@ -107,8 +106,7 @@ SPEC_KEYS = {
     "n_envs",
     "success_level",
     "plugins",
-    "backend",
-    "matmul_dtype",
+    *SETTINGS,
 }
 DEFAULT_LEVEL = 0.9
 #: The strategy every other one is compared with (the paper's baseline).
@@ -210,7 +208,7 @@ def _group_slug(group: dict[str, Entry]) -> str:
     digest = hashlib.sha256(json.dumps([str(key[name]) for name in GROUP_FIELDS]).encode()).hexdigest()[:6]
     return (
         f"{key['env_id']}_d{key['distance_threshold']:g}{rotation}_{key['preset']}_{key['timesteps']}steps"
-        f"_{backend_label(key)}_{digest}"
+        f"_{settings_label(key)}_{digest}"
     )
 
 
@@ -245,7 +243,7 @@ def _aggregate_scores(entries: Sequence[Entry]) -> dict[str, dict[str, np.ndarra
     for group in _groups(entries).values():
         if len(group) > 1:
             key = next(iter(group.values())).key
-            pools[f"{key['preset']}, {backend_label(key)}"].append(group)
+            pools[f"{key['preset']}, {settings_label(key)}"].append(group)
     aggregated = {}
     for pool, groups in sorted(pools.items()):
         strategies = sorted(set.intersection(*(set(g) for g in groups)))
@@ -297,8 +295,9 @@ def render_readme(
         "evaluation. *Steps to level*: the first evaluated env-step count at which the seed-mean success rate",
         "reaches the level (`never` within the budget). *Protocol*: evaluation every N steps x episodes per",
         "evaluation; *dynamics*: the env's dynamics fingerprint and episode length (`verify` marks rows whose",
-        "fingerprint differs from today's envs as stale); *backend*: the training backend, with the matrix-",
-        "product dtype where it is not float32. Rows of different presets, protocols, backends, matmul dtypes or",
+        "fingerprint differs from today's envs as stale); *backend*: the training backend, with each run setting",
+        "that is not a new run's default (`bfloat16` matrix products; `flaxinit`: sbx with flax's network",
+        "initialisation instead of PyTorch's). Rows of different presets, protocols, backends, run settings or",
         "dynamics are different entries, and results of different presets are not comparable.",
         "",
         "Add your own: train the seeds with `ppb train`, then `python -m baselines.leaderboard add RUN_DIR...`;",
@@ -313,7 +312,7 @@ def render_readme(
         dirty = " (dirty)" if row["dirty"] == "yes" else ""
         lines.append(
             f"| {row['env_id']} | {_thresholds(row)} | {row['strategy']} | {row['preset']} | {row['timesteps']} "
-            f"| {row['eval_freq']} x {row['eval_episodes']} | {backend_label(row)} "
+            f"| {row['eval_freq']} x {row['eval_episodes']} | {settings_label(row)} "
             f"| `{row['dynamics_fingerprint']}` T={row['max_episode_steps']} | {row['seeds']} "
             f"| {row['max_success_mean']:.2f} ± {row['max_success_std']:.2f} "
             f"| {_row_interval(row, 'max_success_iqm')} "
@@ -392,7 +391,7 @@ def _plot_figures(board: Path, entries: Sequence[Entry], scores: dict) -> None:
             for strategy, entry in sorted(group.items())
         }
         key = next(iter(group.values())).key
-        title = f"{key['env_id']} at {_thresholds(key)} [{key['preset']}, {backend_label(key)}]"
+        title = f"{key['env_id']} at {_thresholds(key)} [{key['preset']}, {settings_label(key)}]"
         plot_curve_panel(lines, title, figures / f"{_group_slug(group)}.png")
     for pool, by_strategy in scores.items():
         plot_performance_profiles(by_strategy, figures / _profile_name(pool), f"max success rate tau ({pool})")
@@ -446,9 +445,7 @@ def verify(board: Path) -> tuple[list[str], list[str]]:
 def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     """``(name, spec)`` from a spec file path or the name of a file in ``board/specs``, validated."""
     from baselines.envs import task_spec
-    from baselines.mixed_precision import DEFAULT_MATMUL_DTYPE, MATMUL_DTYPES
     from baselines.presets import PRESETS
-    from baselines.training import BACKENDS, DEFAULT_BACKEND
 
     path = Path(name_or_path)
     if not path.is_file():
@@ -486,14 +483,10 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     task_spec(spec["env_id"])
     if spec["preset"] not in PRESETS:
         raise UserError(f"spec {path}: unknown preset {spec['preset']!r}; known: {', '.join(PRESETS)}")
-    spec.setdefault("backend", DEFAULT_BACKEND)
-    if spec["backend"] not in BACKENDS:
-        raise UserError(f"spec {path}: unknown backend {spec['backend']!r}; known: {', '.join(BACKENDS)}")
-    spec.setdefault("matmul_dtype", DEFAULT_MATMUL_DTYPE)
-    if spec["matmul_dtype"] not in MATMUL_DTYPES:
-        raise UserError(
-            f"spec {path}: unknown matmul_dtype {spec['matmul_dtype']!r}; known: {', '.join(MATMUL_DTYPES)}"
-        )
+    spec.update(new_run_settings(*(spec.get(name) for name in SETTINGS)))
+    problems = settings_problems(spec)
+    if problems:
+        raise UserError(f"spec {path}: {'; '.join(problems)}")
     level = spec.get("success_level", DEFAULT_LEVEL)
     if not isinstance(level, (int, float)) or not 0 < level <= 1:
         raise UserError(f"spec {path}: success_level must be in (0, 1], got {level!r}")
@@ -535,7 +528,7 @@ def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
 
     config = RunConfig.from_json(doc["config"])
     last = doc["evaluations"][-1]
-    backend = doc.get("provenance", {}).get("backend", "sb3")  # evidence.BACKENDS has checked it
+    backend = recorded_settings(doc["provenance"])["backend"]  # check_evidence has checked it
     model = load_policy(run.final_model, device, backend)
     env = make_eval_env(config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold)
     try:
@@ -587,10 +580,10 @@ def validate_runs(
                 found.append(f"{run.path}: config.seed: {doc['config']['seed']} is not a seed of spec {name}")
             different = _differences(doc["config"], _spec_config(values, doc["config"]["seed"]))
             found += [f"{run.path}: config.{difference}" for difference in different]
-            for name in ("backend", "matmul_dtype"):
-                if doc["provenance"][name] != values[name]:
-                    recorded = doc["provenance"][name]
-                    found.append(f"{run.path}: provenance.{name} {recorded!r} (spec: {values[name]!r})")
+            recorded = recorded_settings(doc["provenance"])
+            for name in SETTINGS:
+                if recorded[name] != values[name]:
+                    found.append(f"{run.path}: provenance.{name} {recorded[name]!r} (spec: {values[name]!r})")
         problems += found
         if not found:
             docs.append((run, doc))
@@ -669,8 +662,7 @@ def _train_command(spec: dict[str, Any], seed: int, run_dir: Path, resume: bool,
         "--eval-freq": config["eval_freq"],
         "--eval-episodes": config["eval_episodes"],
         "--n-envs": config["n_envs"],
-        "--backend": spec["backend"],
-        "--matmul-dtype": spec["matmul_dtype"],
+        **{f"--{name.replace('_', '-')}": spec[name] for name in SETTINGS},
     }
     for flag, value in flags.items():
         if value is not None:
@@ -684,15 +676,15 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     """``"new"``, ``"resume"`` or ``"done"`` for a run directory of ``spec`` and ``seed``; :class:`UserError` if
     it holds a run whose configuration or dynamics differ from the spec's in any field."""
     from baselines.provenance import dynamics
-    from baselines.training import run_backend, run_matmul_dtype
 
     if not run.exists():
         return "new"
     config_json = run.read_config_json()
     different = _differences(config_json, _spec_config(spec, seed))
-    for name, recorded in (("backend", run_backend(run)), ("matmul_dtype", run_matmul_dtype(run))):
-        if recorded != spec[name]:
-            different.append(f"{name} {recorded!r} (spec: {spec[name]!r})")
+    recorded = recorded_settings(config_json)
+    different += [
+        f"{name} {recorded[name]!r} (spec: {spec[name]!r})" for name in SETTINGS if recorded[name] != spec[name]
+    ]
     today = dynamics(spec["env_id"])
     different += [
         f"{name} {config_json.get(name)!r} (today's env: {value!r})"

@@ -47,18 +47,14 @@ from typing import Any
 import torch as th
 
 from baselines.errors import UserError
+from baselines.run_settings import DEFAULT_MATMUL_DTYPE, MATMUL_DTYPES
 
 __all__ = [
-    "DEFAULT_MATMUL_DTYPE",
-    "MATMUL_DTYPES",
     "bfloat16_apply",
     "bfloat16_dense",
     "bfloat16_matmul",
     "use_matmul_dtype",
 ]
-
-MATMUL_DTYPES = ("float32", "bfloat16")
-DEFAULT_MATMUL_DTYPE = "float32"
 
 
 def _float32_output(module: th.nn.Module, inputs: Any, output: th.Tensor) -> th.Tensor:

@@ -47,17 +47,17 @@ def _save(figure, out: Path) -> None:
 
 
 def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "success_rate") -> None:
-    """One panel per (env, thresholds); in each, one line per (strategy, preset, backend with its matmul dtype
-    where not float32): the mean ``metric`` over the runs' seeds against env steps, with a band of one
-    (population) standard deviation."""
-    from baselines.evidence import backend_label
-    from baselines.training import run_backend, run_matmul_dtype
+    """One panel per (env, thresholds); in each, one line per (strategy, preset, backend with its run
+    settings that are not a new run's defaults): the mean ``metric`` over the runs' seeds against env steps,
+    with a band of one (population) standard deviation."""
+    from baselines.run_settings import settings_label
+    from baselines.training import run_settings
 
     panels: dict[tuple, dict[tuple, list[RunDir]]] = defaultdict(lambda: defaultdict(list))
     for run in runs:
         config = run.read_config()
         panel = (config.env_id, config.distance_threshold, config.rotation_threshold)
-        backend = backend_label({"backend": run_backend(run), "matmul_dtype": run_matmul_dtype(run)})
+        backend = settings_label(run_settings(run))
         panels[panel][(config.strategy, config.preset, backend)].append(run)
     figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), squeeze=False)
     for axis, ((env_id, distance, rotation), groups) in zip(axes[0], sorted(panels.items()), strict=True):

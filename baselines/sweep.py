@@ -34,6 +34,7 @@ from typing import Any
 
 from baselines.commands import add_command, run_standalone, train
 from baselines.errors import UserError, run_command
+from baselines.run_settings import BACKENDS, MATMUL_DTYPES, NETWORK_INITS, SETTINGS, recorded_settings
 from panda_precision_bench.arguments import positive_float, positive_int
 from panda_precision_bench.precision import validate_thresholds
 
@@ -285,7 +286,8 @@ def run_config(grid: Grid, env_id: str, strategy: str, threshold: float, seed: i
 
 def run_state(path: Path, wanted: Any, settings: dict[str, str] | None = None) -> tuple[str, str]:
     """``(state, problem)`` of the run directory ``path`` that should hold the RunConfig ``wanted``, trained
-    with the ``settings`` given (``backend``, ``matmul_dtype``: a run recorded with others is a conflict)."""
+    with the ``settings`` given (``backend``, ``matmul_dtype``, ``network_init``: a run recorded with others is a
+    conflict)."""
     from baselines.rundir import RunDir
 
     run = RunDir(path)
@@ -304,9 +306,7 @@ def run_state(path: Path, wanted: Any, settings: dict[str, str] | None = None) -
     if have.timesteps > wanted.timesteps:
         different.append(f"timesteps={have.timesteps}, more than {wanted.timesteps}")
     if settings:
-        from baselines.training import run_backend, run_matmul_dtype
-
-        recorded = {"backend": run_backend(run), "matmul_dtype": run_matmul_dtype(run)}
+        recorded = recorded_settings(run.read_config_json())
         for name, value in settings.items():
             if recorded[name] != value:
                 different.append(f"{name}={recorded[name]!r}, not {value!r}")
@@ -397,7 +397,7 @@ def _die_with_parent() -> Callable[[], None] | None:
 def start_training(run: Run, device: str, threads: int, train_flags: Sequence[str] = ()) -> subprocess.Popen:
     """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads and the flags
     ``train_flags`` that every run of the sweep shares (:func:`shared_train_flags`; a resumed run whose
-    recorded backend or matmul dtype differs then fails), appending its stdout and stderr to ``run.log``."""
+    recorded run settings differ then fails), appending its stdout and stderr to ``run.log``."""
     command = [sys.executable, "-m", "baselines.commands.train", *run.train_args()]
     command += ["--device", device, "--torch-threads", str(threads), "--no-progress", *train_flags]
     run.log.parent.mkdir(parents=True, exist_ok=True)
@@ -609,15 +609,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--device", default="auto", help="torch device of the trainings (default auto)")
     parser.add_argument(
         "--backend",
-        choices=("sb3", "sbx"),
+        choices=BACKENDS,
         help="training backend of the runs, passed to ppb train (default: ppb train's, sb3; a run already "
         "trained with another backend fails)",
     )
     parser.add_argument(
         "--matmul-dtype",
-        choices=("float32", "bfloat16"),
+        choices=MATMUL_DTYPES,
         help="matrix-product dtype of the gradient steps, passed to ppb train (default: ppb train's, float32; a "
         "run already trained with another dtype fails)",
+    )
+    parser.add_argument(
+        "--network-init",
+        choices=NETWORK_INITS,
+        help="network initialisation of the runs, passed to ppb train (default: ppb train's, torch; a run "
+        "already trained with another fails)",
     )
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local (default) or ray")
     parser.add_argument(
@@ -691,9 +697,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def train_settings(args: argparse.Namespace) -> dict[str, str]:
-    """The training settings given to the sweep (``backend``, ``matmul_dtype``), which every run must have."""
-    given = {"backend": args.backend, "matmul_dtype": args.matmul_dtype}
-    return {name: value for name, value in given.items() if value is not None}
+    """The run settings given to the sweep (:mod:`baselines.run_settings`), which every run must have."""
+    return {name: getattr(args, name) for name in SETTINGS if getattr(args, name) is not None}
 
 
 def shared_train_flags(args: argparse.Namespace) -> list[str]:

@@ -11,8 +11,8 @@ resumed run is therefore statistically, not bit-for-bit, the same as an uninterr
 Two backends train the same TQC + HER (the same HER replay buffers of :mod:`baselines.strategies`, the same
 callback, checkpoints and run directory): ``sb3`` (``sb3_contrib.TQC``, PyTorch; the default and the paper's
 reference) and ``sbx`` (``sbx.TQC``, Stable Baselines Jax, the optional ``sbx`` extra). A run records its
-backend in ``config.json`` (``"backend"``; a run without the key is an ``sb3`` run); resuming, ``ppb eval`` and
-the leaderboard's re-evaluation load the model with that backend's class.
+backend, matmul dtype and network initialisation in ``config.json`` (:mod:`baselines.run_settings`); resuming,
+``ppb eval`` and the leaderboard's re-evaluation load the model with that backend's class.
 """
 
 from __future__ import annotations
@@ -40,15 +40,21 @@ from tqdm import tqdm
 from baselines.envs import make_goal_vec_env
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, evaluate, make_eval_env
-from baselines.mixed_precision import DEFAULT_MATMUL_DTYPE, use_matmul_dtype
+from baselines.mixed_precision import use_matmul_dtype
+from baselines.network_init import use_network_init
 from baselines.presets import get_preset
 from baselines.provenance import dynamics, git_commit, hardware, package_versions, utc_now
+from baselines.run_settings import (
+    BACKENDS,
+    DEFAULT_BACKEND,
+    new_run_settings,
+    recorded_settings,
+    settings_problems,
+)
 from baselines.rundir import RunConfig, RunDir
 from baselines.strategies import get_strategy, load_plugins
 
 __all__ = [
-    "BACKENDS",
-    "DEFAULT_BACKEND",
     "CORRUPT_FILE_ERRORS",
     "TB_LOG_NAME",
     "Interrupted",
@@ -59,16 +65,11 @@ __all__ = [
     "algorithm_class",
     "limit_jax_threads",
     "resume",
-    "run_backend",
-    "run_matmul_dtype",
+    "run_settings",
     "start",
 ]
 
 TB_LOG_NAME = "TQC"
-#: The backend of new runs (``ppb train --backend``), and every backend a run may name. ``sb3`` stays the
-#: default (and the paper's reference) until the two are measured to be equivalent.
-DEFAULT_BACKEND = "sb3"
-BACKENDS = ("sb3", "sbx")
 Loaded = TypeVar("Loaded")
 #: Exceptions with which SB3 / pickle / zipfile report an unreadable model or replay-buffer file.
 CORRUPT_FILE_ERRORS = (
@@ -109,14 +110,10 @@ def algorithm_class(backend: str) -> type:
     raise UserError(f"unknown backend {backend!r}; known backends: {', '.join(BACKENDS)}")
 
 
-def run_backend(run: RunDir) -> str:
-    """The backend the run in ``run`` was trained with (runs from before backends were recorded: ``sb3``)."""
-    return run.read_config_json().get("backend", DEFAULT_BACKEND)
-
-
-def run_matmul_dtype(run: RunDir) -> str:
-    """The matrix-product dtype the run in ``run`` trains with (runs that record none: float32)."""
-    return run.read_config_json().get("matmul_dtype", DEFAULT_MATMUL_DTYPE)
+def run_settings(run: RunDir) -> dict[str, str]:
+    """The settings (backend, matmul dtype, network initialisation) the run in ``run`` was trained with,
+    those it does not record read as :func:`~baselines.run_settings.recorded_settings` says."""
+    return recorded_settings(run.read_config_json())
 
 
 def limit_jax_threads(threads: int) -> dict[str, str]:
@@ -299,19 +296,19 @@ def _train_env(config: RunConfig) -> VecEnv:
 
 
 def start(
-    config: RunConfig,
-    run: RunDir,
-    device: str,
-    progress: bool,
-    backend: str = DEFAULT_BACKEND,
-    matmul_dtype: str = DEFAULT_MATMUL_DTYPE,
+    config: RunConfig, run: RunDir, device: str, progress: bool, settings: dict[str, str] | None = None
 ) -> None:
-    """Train a new run of ``config`` with ``backend`` (and ``matmul_dtype`` matrix products, see
-    :mod:`baselines.mixed_precision`) into the (new or empty) directory ``run``."""
+    """Train a new run of ``config`` with ``settings`` (backend, matmul dtype, network initialisation; see
+    :mod:`baselines.run_settings`, defaults for those missing) into the (new or empty) directory ``run``."""
     if run.path.exists() and any(run.path.iterdir()):
         raise UserError(
             f"{run.path} is not empty; pass --resume to continue the run in it, or choose another --out"
         )
+    settings = {**new_run_settings(), **(settings or {})}
+    problems = settings_problems(settings)
+    if problems:
+        raise UserError("; ".join(problems))
+    backend = settings["backend"]
     preset = get_preset(config.preset)
     strategy = get_strategy(config.strategy)
     try:
@@ -321,7 +318,8 @@ def start(
     algorithm_class(backend)
     run.path.mkdir(parents=True, exist_ok=True)
     model = build_model(config, _train_env(config), device, str(run.tensorboard), backend)
-    use_matmul_dtype(model, matmul_dtype, backend)
+    use_network_init(model, settings["network_init"], backend, config.seed)
+    use_matmul_dtype(model, settings["matmul_dtype"], backend)
     threads = {"xla_flags": os.environ.get("XLA_FLAGS"), "pjrt_nproc": os.environ.get("PJRT_NPROC")}
     run.write_config(
         config,
@@ -330,8 +328,7 @@ def start(
             "strategy_class": strategy.class_path,
             "strategy_kwargs": dict(strategy.buffer_kwargs),
             **dynamics(config.env_id),
-            "backend": backend,
-            **({} if matmul_dtype == DEFAULT_MATMUL_DTYPE else {"matmul_dtype": matmul_dtype}),
+            **settings,
             "device": _device(model, backend),
             "hardware": {**hardware(), **(threads if backend == "sbx" else {})},
             "versions": package_versions(),
@@ -365,14 +362,14 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
         raise UserError(f"{run.path} has no checkpoint to resume from")
     state, rng = run.read_checkpoint(checkpoint)
     model_file, buffer_file = checkpoint / "model.zip", checkpoint / "replay_buffer.pkl"
-    backend = run_backend(run)
+    backend = run_settings(run)["backend"]
     algorithm = algorithm_class(backend)
     model = _load_file(
         model_file,
         lambda: algorithm.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard)),
     )
     _load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
-    use_matmul_dtype(model, run_matmul_dtype(run), backend)
+    use_matmul_dtype(model, run_settings(run)["matmul_dtype"], backend)
     if model.num_timesteps != state["num_timesteps"]:
         raise UserError(
             f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
@@ -406,10 +403,9 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         raise UserError(str(error)) from None
     if run.latest_checkpoint() is None:  # killed before its first checkpoint: nothing to keep, start again
         _say(f"{run.path} has no checkpoint yet (stopped before its first one): starting the run again")
-        backend = run_backend(run)
-        matmul_dtype = run_matmul_dtype(run)
+        settings = run_settings(run)
         shutil.rmtree(run.path)
-        start(config, run, device, progress, backend, matmul_dtype)
+        start(config, run, device, progress, settings)
         return config
     recorded = run.read_config_json().get("dynamics_fingerprint")
     today = dynamics(config.env_id)["dynamics_fingerprint"]

@@ -44,8 +44,7 @@ def test_presets_map_to_each_backend_and_refuse_what_sbx_cannot_express() -> Non
 def test_a_run_without_a_recorded_backend_is_an_sb3_run(tmp_path: Path) -> None:
     run = RunDir(tmp_path)
     run.config_file.write_text(json.dumps({"env_id": "PandaReach-v0"}))
-    assert training.run_backend(run) == "sb3"
-    assert "sbx" in training.BACKENDS and training.DEFAULT_BACKEND == "sb3"
+    assert training.run_settings(run) == {"backend": "sb3", "matmul_dtype": "float32", "network_init": "torch"}
 
 
 def test_sweep_passes_the_backend_to_train(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -85,7 +84,7 @@ def sbx_run(tmp_path_factory: pytest.TempPathFactory) -> RunDir:
 def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: RunDir, capsys) -> None:
     run = sbx_run
     config = run.read_config_json()
-    assert config["backend"] == "sbx" and config["device"] == "jax:cpu"
+    assert config["backend"] == "sbx" and config["device"] == "jax:cpu" and config["network_init"] == "torch"
     assert config["versions"]["sbx-rl"] != "not installed" and config["versions"]["jax"] != "not installed"
     assert config["hardware"]["pjrt_nproc"] == "1"
     assert config["resumes"][0]["at_timesteps"] == 1300
@@ -108,6 +107,8 @@ def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: 
 
     assert train.main(["--out", str(run.path), "--resume", "--backend", "sb3", "--no-progress"]) == 2
     assert "has backend='sbx', not 'sb3'" in capsys.readouterr().err
+    assert train.main(["--out", str(run.path), "--resume", "--network-init", "flax", "--no-progress"]) == 2
+    assert "has network_init='torch', not 'flax'" in capsys.readouterr().err
 
     assert evaluate.main([str(run.path), "--episodes", "2", "--thresholds", "0.05,0.01", "--device", "cpu"]) == 0
     curve = json.loads((run.path / "precision_curve.json").read_text())
@@ -120,7 +121,7 @@ def test_sbx_evidence_is_accepted_by_the_leaderboard(sbx_run: RunDir, tmp_path: 
     assert leaderboard.main(["--dir", str(board), "add", str(sbx_run.path), "--allow-dirty"]) == 0
     with open(board / "results.csv", newline="") as file:
         (row,) = list(csv.DictReader(file))
-    assert row["backend"] == "sbx" and row["seeds"] == "0"
+    assert row["backend"] == "sbx" and row["network_init"] == "torch" and row["seeds"] == "0"
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0  # re-evaluates the sbx final model
 
 

@@ -13,7 +13,7 @@ import pytest
 from baselines import leaderboard
 from baselines.commands import evaluate, train
 from baselines.errors import UserError
-from baselines.evidence import check_evidence, entry_key, evidence_from_run
+from baselines.evidence import check_evidence, entry_key, entry_name, evidence_from_run
 from baselines.rundir import RunDir
 
 #: A tiny protocol: 400 steps (before learning starts, so each run takes seconds), 3 episodes every 200.
@@ -115,7 +115,7 @@ def test_add_rejects_faked_incomplete_and_out_of_range_runs(
         cases.append((run, f"config.{field}: {message}"))
     backend = _copy(trained, "seed0", tmp_path / "backend")
     _edit_config(backend, backend="magic")
-    cases.append((backend, "provenance.backend: unknown backend 'magic'"))
+    cases.append((backend, "provenance.backend: unknown value 'magic'"))
     dirty = _copy(trained, "seed0", tmp_path / "dirty", commit="0123456789ab-dirty")
     cases.append((dirty, "provenance.commit: 0123456789ab-dirty is dirty"))
     for run, message in cases:
@@ -180,7 +180,8 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     assert command[command.index("--backend") + 1] == "sbx"
     for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
                          ({"preset": "huge"}, "unknown preset"),
-                         ({"backend": "tf"}, "unknown backend 'tf'")):  # fmt: skip
+                         ({"backend": "tf"}, "backend: unknown value 'tf'"),
+                         ({"network_init": "flax"}, "'flax' is an sbx option")):  # fmt: skip
         (board / "specs" / "bad.json").write_text(json.dumps({**spec, **bad}))
         assert _add(board, str(first.path), "--spec", "bad") == 2
         assert message in capsys.readouterr().err
@@ -219,18 +220,29 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
     with pytest.raises(UserError, match="matmul_dtype 'float32' \\(spec: 'bfloat16'\\)"):
         leaderboard._run_state(float32, loaded, 0)  # a float32 run is never reused for a bfloat16 spec
     (board / "specs" / "bad.json").write_text(json.dumps({**spec, "matmul_dtype": "float16"}))
-    with pytest.raises(UserError, match="unknown matmul_dtype 'float16'"):
+    with pytest.raises(UserError, match="matmul_dtype: unknown value 'float16'"):
         leaderboard.load_spec(board, "bad")
 
 
-def test_evidence_without_a_matmul_dtype_reads_as_float32(trained: Path, tmp_path: Path) -> None:
+def test_evidence_without_run_settings_reads_as_it_was_made(trained: Path, tmp_path: Path) -> None:
     doc = evidence_from_run(_copy(trained, "seed0", tmp_path))
-    assert doc["provenance"]["matmul_dtype"] == "float32"
-    del doc["provenance"]["matmul_dtype"]  # evidence written before the field existed
+    assert doc["provenance"]["matmul_dtype"] == "float32" and doc["provenance"]["network_init"] == "torch"
+    del doc["provenance"]["matmul_dtype"], doc["provenance"]["network_init"]  # from before they were recorded
     assert check_evidence(doc, "old") == []
-    assert entry_key(doc)["matmul_dtype"] == "float32"
+    assert {k: entry_key(doc)[k] for k in ("matmul_dtype", "network_init")} == {
+        "matmul_dtype": "float32",
+        "network_init": "torch",
+    }
+    doc["provenance"]["backend"] = "sbx"  # sbx runs of that time had flax's initialisation
+    assert entry_key(doc)["network_init"] == "flax" and "_sbx-flaxinit_" in entry_name(entry_key(doc))
     doc["provenance"]["matmul_dtype"] = "float8"
-    assert check_evidence(doc, "bad") == ["bad: provenance.matmul_dtype: unknown dtype 'float8'"]
+    assert check_evidence(doc, "bad") == [
+        "bad: provenance.matmul_dtype: unknown value 'float8'; known: float32, bfloat16"
+    ]
+    doc["provenance"].update(backend="sb3", matmul_dtype="float32", network_init="flax")
+    assert check_evidence(doc, "bad") == [
+        "bad: provenance.network_init: 'flax' is an sbx option (sb3's networks are PyTorch's)"
+    ]
 
 
 def test_verify_recomputes_every_row_and_marks_stale_dynamics(

@@ -22,6 +22,14 @@ from typing import TYPE_CHECKING
 
 from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
+from baselines.run_settings import (
+    BACKENDS,
+    MATMUL_DTYPES,
+    NETWORK_INITS,
+    SETTINGS,
+    new_run_settings,
+    recorded_settings,
+)
 from panda_precision_bench.arguments import positive_float, positive_int
 
 if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
@@ -86,15 +94,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--backend",
-        choices=("sb3", "sbx"),
+        choices=BACKENDS,
         help="training backend of a new run: sb3 (PyTorch, sb3_contrib.TQC) or sbx (Jax, sbx.TQC; the sbx "
         "extra); default sb3; with --resume the run's own",
     )
     parser.add_argument(
         "--matmul-dtype",
-        choices=("float32", "bfloat16"),
+        choices=MATMUL_DTYPES,
         help="matrix-product precision of a new run's gradient steps: float32 (default) or bfloat16 (mixed "
         "precision, float32 weights and losses; either backend); with --resume the run's own",
+    )
+    parser.add_argument(
+        "--network-init",
+        choices=NETWORK_INITS,
+        help="initialisation of a new run's networks: torch (default; PyTorch's nn.Linear, what sb3 uses) or "
+        "flax (sbx only: flax's nn.Dense, LeCun-normal kernels and zero biases); with --resume the run's own",
     )
     parser.add_argument(
         "--device",
@@ -162,11 +176,10 @@ def _absolute(plugin: str) -> str:
 
 def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
     """With --resume, run-defining flags may only repeat the run's values."""
-    from baselines.training import run_backend, run_matmul_dtype
+    from baselines.training import run_settings
 
-    config = {**run_dir.read_config().to_json(), "backend": run_backend(run_dir)}
-    config["matmul_dtype"] = run_matmul_dtype(run_dir)
-    keys = (*DEFAULTS, "env_id", "distance_threshold", "rotation_threshold", "backend", "matmul_dtype")
+    config = {**run_dir.read_config().to_json(), **run_settings(run_dir)}
+    keys = (*DEFAULTS, "env_id", "distance_threshold", "rotation_threshold", *SETTINGS)
     given = {key: getattr(args, key) for key in keys}
     if args.plugins:
         given["plugins"] = [_absolute(plugin) for plugin in args.plugins]
@@ -183,9 +196,10 @@ def _train(args: argparse.Namespace) -> int:
         if not run_dir.exists():
             raise UserError(f"--resume: {run_dir.path} holds no run (no config.json)")
         _check_resume_flags(args, run_dir)
-        backend = run_dir.read_config_json().get("backend", "sb3")
+        settings = recorded_settings(run_dir.read_config_json())
     else:
-        backend = args.backend or "sb3"
+        settings = new_run_settings(*(getattr(args, name) for name in SETTINGS))
+    backend = settings["backend"]
 
     import torch
 
@@ -205,8 +219,7 @@ def _train(args: argparse.Namespace) -> int:
                 run_dir,
                 args.device,
                 progress=not args.no_progress,
-                backend=backend,
-                matmul_dtype=args.matmul_dtype or "float32",
+                settings=settings,
             )
     except KeyboardInterrupt as interrupt:  # Ctrl-C: report on a line of its own, then exit as SIGINT would
         step = interrupt.step if isinstance(interrupt, training.Interrupted) else None
