@@ -141,8 +141,8 @@ TASKS: dict[str, TaskSpec] = {
             oracle=SlideOracle,
         ),
         # 250 steps: the pads' flat edge aligns the pushed face with itself, so a push turns the cube only about
-        # 3-7 rad per metre; the oracle's first success (5 cm) comes at step 50 (median), 116 (90th percentile),
-        # 217 at most; with 150 steps it solved 82%, with 250 92%.
+        # 3-7 rad per metre; the oracle's first success (5 cm, seeds 0-99) comes at step 42 (median), 114 (90th
+        # percentile), 212 at most; with 150 steps an earlier oracle solved 82%, with 250 92%.
         TaskSpec(
             "PandaPushAndRotate-v0",
             PushAndRotateTask,
@@ -160,8 +160,9 @@ TASKS: dict[str, TaskSpec] = {
             "push a 4 cm cube up a 45 degree slope to a goal on it and hold it there, gripper closed",
             oracle=PushAndBalanceOracle,
         ),
-        # 300 steps: up to two tips, then PushAndRotate's pushing; the oracle's first success (5 cm) comes at
-        # step 73 (median), 155 (90th percentile), 252 at most.
+        # 300 steps: up to two tips, then PushAndRotate's pushing; the oracle's first success (5 cm, seeds 0-99)
+        # comes at step 62 (median), 139 (90th percentile), 202 at most. 250 steps keep 98% at 5 cm but tight
+        # poses need the rest: 92% at 1 cm and 75% at 5 mm, against 95% and 83% with 300.
         TaskSpec(
             "PandaFlip-v0",
             FlipTask,

@@ -55,11 +55,17 @@ class FlipOracle(Oracle):
     max_tip_angle = 1.1
     travel_height = TRAVEL_HEIGHT
     standoff = 0.006
-    #: The tip is over once the rising face points this far up (the cube then falls onto it by itself).
+    #: The tip is over once the rising face points this far up (the cube then falls onto it by itself), and
+    #: the cube rests on its new face once the face points this far up: until then it may still fall back, so
+    #: the pusher, whose approach would take the pads off the face, waits.
     tipped = 0.8
+    settled = 0.95
     #: The hand, this far (m) beyond the cube's centre to tip it, should stay short of this x.
     reach_margin = 0.035
     reach_x = 0.19
+    #: A tip rolls the cube about one side (4 cm) along the push: the two tips that bring the bottom face up
+    #: roll it this far (m) one way, and should leave it within the pusher's reach (``max_cube_x``).
+    double_roll = 4 * CUBE_HALF_SIZE
 
     def __init__(self, env: PandaGoalEnv) -> None:
         super().__init__(env)
@@ -78,16 +84,22 @@ class FlipOracle(Oracle):
         cube, quaternion, goal_quaternion = achieved[:3], achieved[3:], goal[3:]
         rotation = _rotation(quaternion)
         wanted = up_face(goal_quaternion)  # the face, in the cube's frame, the goal has on top
-        if up_face(quaternion) != wanted:
-            normal = rotation @ _FACE_NORMALS[wanted]
+        normal = rotation @ _FACE_NORMALS[wanted]
+        if normal[2] < self.settled:
             if normal[2] < -0.5:
                 # The wanted face is at the bottom: bring it to a side first, tipping the cube towards the
                 # goal among the tips the hand can reach.
                 sides = sorted((rotation @ n for n in _FACE_NORMALS), key=lambda n: abs(n[2]))[:4]
-                reachable = [n for n in sides if cube[0] + self.reach_margin * n[0] < self.reach_x] or sides
+                reachable = [
+                    n
+                    for n in sides
+                    if cube[0] + self.reach_margin * n[0] < self.reach_x
+                    and cube[0] - self.double_roll * n[0] <= self.pusher.max_cube_x
+                ] or sides
                 normal = max(reachable, key=lambda n: float(-n[:2] @ (goal[:2] - cube[:2])))
             translation = self._tip(cube, normal)
         else:
+            self._arc = None  # a later tip (the cube knocked over) starts afresh from the cube's new pose
             error = np.empty(4)
             inverse = quaternion * np.array([1.0, -1.0, -1.0, -1.0])
             mujoco.mju_mulQuat(error, goal_quaternion, inverse)

@@ -108,16 +108,16 @@ class PosePusher:
     face, so the touched point moves with them and the cube turns in proportion to ``e`` (6 to 12 radians
     per metre of stroke at the largest offset, measured). A stroke goes towards the goal with the offset that
     spreads the yaw error over the distance; when the yaw needs more travel than the distance offers,
-    strokes at the largest offset push the cube past the goal and back from the other side. A pad edge flush
-    with the face is put wholly to one side of the middle: across it, it would hold the yaw. Between strokes
-    the pusher re-plans from the new pose. Like Push's oracle it stops once position and yaw are within
-    :attr:`hold_fraction` of the env's thresholds (further strokes would as likely spoil the pose as improve
-    it), and starts again beyond them.
+    strokes at the largest offset push the cube past the goal (not beyond :attr:`max_cube_x`) and back from
+    the other side. A pad edge flush with the face is put wholly to one side of the middle: across it, it
+    would hold the yaw. Between strokes the pusher re-plans from the new pose. Like Push's oracle it stops
+    once position and yaw are within :attr:`hold_fraction` of the env's thresholds (further strokes would as
+    likely spoil the pose as improve it), and starts again beyond them.
     """
 
     push_height = CUBE_HALF_SIZE
     travel_height = TRAVEL_HEIGHT
-    #: Gap between pads and cube from which a stroke starts.
+    #: Gap, along the stroke, between pads and cube from which a stroke starts.
     standoff = 0.008
     #: Offset over turn per metre of stroke (m^2): 6-12 rad/m measured at the largest offset (theory, with
     #: ``c**2 + a**2`` for half side ``a`` and friction radius ``c``, promises 24).
@@ -146,6 +146,10 @@ class PosePusher:
     extra_stroke_steps = 3
     #: Cube motion (m, and rad of face angle) since a stroke was planned after which it is planned again.
     replan_motion = 0.003
+    #: Largest cube x (m) a stroke pushes to: at push height the hand reaches x = 0.19-0.2 (measured), and
+    #: a cube beyond 0.15 (the goals' edge) puts the stand point on its far side out of reach, so that the
+    #: hand hovers short of it to the episode's end. A stroke past the goal to turn the cube stops there.
+    max_cube_x = 0.15
     #: Gap (m) between pads and cube that the hand opens, moving horizontally, before it travels elsewhere:
     #: a fast lift swings the hand 8 mm sideways, so 6 mm let it hit and tip the cube; over 100 seeds 9, 12
     #: and 15 mm solved 79%, 82% and 79% (30 seeds: 6 mm 60%, 20 mm 57%).
@@ -257,6 +261,9 @@ class PosePusher:
             length = float(
                 np.clip(abs(self.turn_radius_sq * yaw_error / (offset - natural)), 0.0, self.max_stroke)
             )
+        stroke = -normal if distance <= 0.01 else direction
+        if stroke[0] > 0:
+            length = min(length, (self.max_cube_x - float(cube[0])) / float(stroke[0]))
         length = float(np.clip(length, self.min_stroke, self.max_stroke))
         reach, low, high = leading_span(normal, tangent)
         if high - low > 1e-6 and abs(offset) > self.flush_offset:
@@ -264,7 +271,9 @@ class PosePusher:
         else:
             shift = offset - (low + high) / 2
         touch = cube + (CUBE_HALF_SIZE + reach) * normal + shift * tangent  # the TCP where the pads touch
-        return touch + self.standoff * normal, -normal if distance <= 0.01 else direction, length
+        # Stand back along the stroke's own line: from a stand off the face's normal a slanted stroke slides
+        # the pads along the face before they touch it, past the planned offset and, at the largest, off it.
+        return touch - self.standoff * stroke, stroke, length
 
     def _retreat(self, cube: np.ndarray) -> np.ndarray:
         """Back off from the cube horizontally, then stay."""
