@@ -34,9 +34,10 @@ __all__ = [
     "settings_problems",
 ]
 
-#: The backend of new runs (``ppb train --backend``), and every backend a run may name. ``sb3`` stays the
-#: default (and the paper's reference) until the two are measured to be equivalent.
-DEFAULT_BACKEND = "sb3"
+#: The backend of new runs (``ppb train --backend``), and every backend a run may name. ``sbx``, the faster
+#: (1.8-2x per env step here), since the two were measured to learn alike (5 mm Reach, 3-6 seeds each,
+#: baselines/README.md, Backends); ``sb3`` stays the paper's reference implementation.
+DEFAULT_BACKEND = "sbx"
 BACKENDS = ("sb3", "sbx")
 MATMUL_DTYPES = ("float32", "bfloat16")
 DEFAULT_MATMUL_DTYPE = "float32"

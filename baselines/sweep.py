@@ -34,7 +34,14 @@ from typing import Any
 
 from baselines.commands import add_command, run_standalone, train
 from baselines.errors import UserError, run_command
-from baselines.run_settings import BACKENDS, MATMUL_DTYPES, NETWORK_INITS, SETTINGS, recorded_settings
+from baselines.run_settings import (
+    BACKENDS,
+    DEFAULT_BACKEND,
+    MATMUL_DTYPES,
+    NETWORK_INITS,
+    SETTINGS,
+    recorded_settings,
+)
 from panda_precision_bench.arguments import positive_float, positive_int
 from panda_precision_bench.precision import validate_thresholds
 
@@ -524,6 +531,11 @@ def run_ray(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: 
         }
         for run in todo
     ]
+    if args.address is None:
+        # Ray runs its workers, and so the trainings, at niceness 15: beside any other job they starve (measured
+        # here beside two trainings: imports 10x slower, a 400-step run 114 s instead of 20). The raylet of the
+        # local instance that ray.init starts reads this; a cluster's raylets keep their own setting.
+        os.environ.setdefault("RAY_worker_niceness", "0")
     ray.init(address=args.address, num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False)
     tuner = tune.Tuner(
         tune.with_resources(_ray_trial, {"cpu": args.cpus_per_trial, "gpu": args.gpus_per_trial}),
@@ -610,8 +622,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--backend",
         choices=BACKENDS,
-        help="training backend of the runs, passed to ppb train (default: ppb train's, sb3; a run already "
-        "trained with another backend fails)",
+        help=f"training backend of the runs, passed to ppb train (default: ppb train's, {DEFAULT_BACKEND}; a run "
+        "already trained with another backend fails)",
     )
     parser.add_argument(
         "--matmul-dtype",

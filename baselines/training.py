@@ -9,10 +9,11 @@ run restores model, optimiser states, replay buffer, metrics rows and RNG states
 resumed run is therefore statistically, not bit-for-bit, the same as an uninterrupted one.
 
 Two backends train the same TQC + HER (the same HER replay buffers of :mod:`baselines.strategies`, the same
-callback, checkpoints and run directory): ``sb3`` (``sb3_contrib.TQC``, PyTorch; the default and the paper's
-reference) and ``sbx`` (``sbx.TQC``, Stable Baselines Jax, the optional ``sbx`` extra). A run records its
-backend, matmul dtype and network initialisation in ``config.json`` (:mod:`baselines.run_settings`); resuming,
-``ppb eval`` and the leaderboard's re-evaluation load the model with that backend's class.
+callback, checkpoints and run directory): ``sb3`` (``sb3_contrib.TQC``, PyTorch; the paper's reference) and
+``sbx`` (``sbx.TQC``, Stable Baselines Jax; the default, :data:`~baselines.run_settings.DEFAULT_BACKEND`). A
+run records its backend, matmul dtype and network initialisation in ``config.json``
+(:mod:`baselines.run_settings`); resuming, ``ppb eval`` and the leaderboard's re-evaluation load the model
+with that backend's class.
 """
 
 from __future__ import annotations
@@ -46,7 +47,6 @@ from baselines.presets import get_preset
 from baselines.provenance import dynamics, git_commit, hardware, package_versions, utc_now
 from baselines.run_settings import (
     BACKENDS,
-    DEFAULT_BACKEND,
     new_run_settings,
     recorded_settings,
     settings_problems,
@@ -105,7 +105,7 @@ def algorithm_class(backend: str) -> type:
         try:
             from sbx import TQC as SbxTQC
         except ImportError:
-            raise UserError('the sbx backend needs Stable Baselines Jax: pip install -e ".[sbx]"') from None
+            raise UserError('the sbx backend needs Stable Baselines Jax: pip install "sbx-rl>=0.28"') from None
         return SbxTQC
     raise UserError(f"unknown backend {backend!r}; known backends: {', '.join(BACKENDS)}")
 
@@ -143,9 +143,7 @@ def limit_jax_threads(threads: int) -> dict[str, str]:
     return values
 
 
-def build_model(
-    config: RunConfig, env: VecEnv, device: str, tensorboard_log: str | None, backend: str = DEFAULT_BACKEND
-) -> TQC:
+def build_model(config: RunConfig, env: VecEnv, device: str, tensorboard_log: str | None, backend: str) -> TQC:
     """A new TQC agent of ``backend`` for ``config`` (preset hyperparameters, strategy's HER buffer) on
     ``env``; :class:`UserError` for a preset value the backend cannot express."""
     preset = get_preset(config.preset)
@@ -347,7 +345,7 @@ def _load_file(path: Path, load: Callable[[], Loaded]) -> Loaded:
         raise UserError(f"{path} is corrupt or unreadable ({type(error).__name__}: {error})") from None
 
 
-def load_policy(path: Path, device: str = "auto", backend: str = DEFAULT_BACKEND) -> TQC:
+def load_policy(path: Path, device: str, backend: str) -> TQC:
     """A saved agent of ``backend`` for prediction only: its HER replay buffer (which would need an env) is
     replaced by a one-transition plain buffer; :class:`UserError` if the file is corrupt."""
     algorithm = algorithm_class(backend)

@@ -94,7 +94,7 @@ def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: 
 
     from sbx import TQC
 
-    assert isinstance(training.load_policy(run.final_model, backend="sbx"), TQC)
+    assert isinstance(training.load_policy(run.final_model, "cpu", "sbx"), TQC)
     checkpoint = run.latest_checkpoint()
     assert checkpoint.name == "step_0000001500"
     with open(checkpoint / "rng.pkl", "rb") as file:
@@ -129,7 +129,8 @@ def test_sbx_evidence_is_accepted_by_the_leaderboard(sbx_run: RunDir, tmp_path: 
 @pytest.mark.slow
 def test_next_future_sbx_learns_reach_at_5cm(tmp_path: Path) -> None:
     """The ``small`` preset on the sbx backend learns PandaReach-v0 at a 5 cm threshold: trained to 3500 steps
-    (measured: seed 0 at 0.25 at step 3000 and 1.00 at 3500, 48 s of training on 2 CPU cores), extended once
+    (measured with PyTorch's initialisation, the default: seed 0 at 0.55 at step 2500 and 1.00 at 3000, 54 s
+    of training while two trainings shared the 2 CPU cores), extended once
     to 4500 with ``--resume --timesteps`` if no evaluation reached 0.9 by then."""
     out = tmp_path / "reach"
     flags = ["--backend", "sbx", "--env", "PandaReach-v0", "--strategy", "next_future", "--distance-threshold",

@@ -68,7 +68,7 @@ def test_add_writes_evidence_and_every_number_comes_from_it(trained: Path, tmp_p
     assert (row["env_id"], row["strategy"], row["preset"], row["seeds"], row["eval_episodes"]) == (
         "PandaReach-v0", "future", "small", "0 1", "3"
     )  # fmt: skip
-    assert row["backend"] == "sb3" and len(row["dynamics_fingerprint"]) == 16 and row["dirty"] == "no"
+    assert row["backend"] == "sbx" and len(row["dynamics_fingerprint"]) == 16 and row["dirty"] == "no"
     maxima = [max(e["success_rate"] for e in run.read_metrics()["evaluations"]) for run in runs]
     assert float(row["max_success_mean"]) == pytest.approx(sum(maxima) / 2, abs=1e-4)
     (entry_dir,) = (board / "evidence").iterdir()
@@ -76,7 +76,7 @@ def test_add_writes_evidence_and_every_number_comes_from_it(trained: Path, tmp_p
     assert check_evidence(seed_file, "seed1") == []
     assert len(seed_file["evaluations"][-1]["outcomes"]) == 3  # per-episode outcomes, not just rates
     assert not list(entry_dir.glob("*.zip"))  # text only, never a model
-    assert "| PandaReach-v0 | 0.05 m | future | small | 400 | 200 x 3 | sb3 |" in (board / "README.md").read_text()
+    assert "| PandaReach-v0 | 0.05 m | future | small | 400 | 200 x 3 | sbx |" in (board / "README.md").read_text()
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
     # A later seed completes the entry; another protocol is another row, never a replacement.
@@ -171,17 +171,17 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     assert _add(board, str(first.path), "--spec", "reach") == 0
     assert _add(board, str(first.path), "--spec", "reach") == 2  # already in the entry
     assert "already has seeds [0]" in capsys.readouterr().err
-    (board / "specs" / "reach_sbx.json").write_text(json.dumps({**spec, "eval_episodes": 3, "backend": "sbx"}))
-    assert _add(board, str(_copy(trained, "seed0", tmp_path / "sbx").path), "--spec", "reach_sbx") == 2
-    assert "provenance.backend 'sb3' (spec: 'sbx')" in capsys.readouterr().err
+    (board / "specs" / "reach_sb3.json").write_text(json.dumps({**spec, "eval_episodes": 3, "backend": "sb3"}))
+    assert _add(board, str(_copy(trained, "seed0", tmp_path / "sb3").path), "--spec", "reach_sb3") == 2
+    assert "provenance.backend 'sbx' (spec: 'sb3')" in capsys.readouterr().err
     command = leaderboard._train_command(
-        leaderboard.load_spec(board, "reach_sbx")[1], 0, tmp_path / "run", False, "cpu"
+        leaderboard.load_spec(board, "reach_sb3")[1], 0, tmp_path / "run", False, "cpu"
     )
-    assert command[command.index("--backend") + 1] == "sbx"
+    assert command[command.index("--backend") + 1] == "sb3"
     for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
                          ({"preset": "huge"}, "unknown preset"),
                          ({"backend": "tf"}, "backend: unknown value 'tf'"),
-                         ({"network_init": "flax"}, "'flax' is an sbx option")):  # fmt: skip
+                         ({"backend": "sb3", "network_init": "flax"}, "'flax' is an sbx option")):  # fmt: skip
         (board / "specs" / "bad.json").write_text(json.dumps({**spec, **bad}))
         assert _add(board, str(first.path), "--spec", "bad") == 2
         assert message in capsys.readouterr().err
@@ -208,10 +208,10 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
     assert _add(board, str(bf16.path), "--spec", "reach_bf16") == 0  # seed 0 again, but another entry
     rows = {row["matmul_dtype"]: row for row in _rows(board)}
     assert rows.keys() == {"float32", "bfloat16"}
-    assert "_sb3_" in rows["float32"]["entry"] and "_sb3-bfloat16_" in rows["bfloat16"]["entry"]
+    assert "_sbx_" in rows["float32"]["entry"] and "_sbx-bfloat16_" in rows["bfloat16"]["entry"]
     assert rows["float32"]["max_success_mean"] == rows["bfloat16"]["max_success_mean"]
     readme = (board / "README.md").read_text()
-    assert "| sb3-bfloat16 |" in readme and "| sb3 |" in readme
+    assert "| sbx-bfloat16 |" in readme and "| sbx |" in readme
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
     loaded = leaderboard.load_spec(board, "reach_bf16")[1]
@@ -229,17 +229,16 @@ def test_evidence_without_run_settings_reads_as_it_was_made(trained: Path, tmp_p
     assert doc["provenance"]["matmul_dtype"] == "float32" and doc["provenance"]["network_init"] == "torch"
     del doc["provenance"]["matmul_dtype"], doc["provenance"]["network_init"]  # from before they were recorded
     assert check_evidence(doc, "old") == []
-    assert {k: entry_key(doc)[k] for k in ("matmul_dtype", "network_init")} == {
-        "matmul_dtype": "float32",
-        "network_init": "torch",
-    }
-    doc["provenance"]["backend"] = "sbx"  # sbx runs of that time had flax's initialisation
-    assert entry_key(doc)["network_init"] == "flax" and "_sbx-flaxinit_" in entry_name(entry_key(doc))
+    key = entry_key(doc)  # sbx runs of that time had flax's initialisation
+    assert (key["backend"], key["matmul_dtype"], key["network_init"]) == ("sbx", "float32", "flax")
+    assert "_sbx-flaxinit_" in entry_name(key)
+    doc["provenance"]["backend"] = "sb3"  # and sb3 runs PyTorch's, as ever
+    assert entry_key(doc)["network_init"] == "torch" and "_sb3_" in entry_name(entry_key(doc))
     doc["provenance"]["matmul_dtype"] = "float8"
     assert check_evidence(doc, "bad") == [
         "bad: provenance.matmul_dtype: unknown value 'float8'; known: float32, bfloat16"
     ]
-    doc["provenance"].update(backend="sb3", matmul_dtype="float32", network_init="flax")
+    doc["provenance"].update(matmul_dtype="float32", network_init="flax")
     assert check_evidence(doc, "bad") == [
         "bad: provenance.network_init: 'flax' is an sbx option (sb3's networks are PyTorch's)"
     ]
@@ -300,7 +299,7 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
     best = [max(e["success_rate"] for e in run.read_metrics()["evaluations"]) for run in (other, future)]
     expected = 1.0 if best[0] > best[1] else 0.5 if best[0] == best[1] else 0.0  # one run each
     assert f"| next_future | {expected:.2f} [{expected:.2f}, {expected:.2f}] |" in readme
-    profile = "performance_profiles_small_sb3.png"  # one per preset and backend, never pooled
+    profile = "performance_profiles_small_sbx.png"  # one per preset and backend, never pooled
     assert profile in readme and (board / "figures" / profile).exists()
 
 

@@ -20,8 +20,10 @@ from baselines.errors import UserError
 from baselines.mixed_precision import use_matmul_dtype
 from baselines.rundir import RunDir
 
-FLAGS = ["--env", "PandaReach-v0", "--strategy", "next_future", "--preset", "small", "--eval-freq", "550",
-         "--eval-episodes", "2", "--no-progress", "--device", "cpu", "--matmul-dtype", "bfloat16"]  # fmt: skip
+#: An sb3 run (the torch path: autocast); the sbx path is tested on built models below.
+FLAGS = ["--backend", "sb3", "--env", "PandaReach-v0", "--strategy", "next_future", "--preset", "small",
+         "--eval-freq", "550", "--eval-episodes", "2", "--no-progress", "--device", "cpu", "--matmul-dtype",
+         "bfloat16"]  # fmt: skip
 
 
 def test_bfloat16_gradient_steps_keep_float32_weights_and_losses(tmp_path: Path, capsys) -> None:

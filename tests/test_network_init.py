@@ -108,6 +108,7 @@ def test_flax_init_keeps_sbxs_own_and_bad_values_are_refused() -> None:
 
 def test_train_refuses_flax_init_on_sb3_before_writing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    flags = ["--env", "PandaReach-v0", "--timesteps", "100", "--no-progress", "--network-init", "flax"]
+    flags = ["--backend", "sb3", "--env", "PandaReach-v0", "--timesteps", "100", "--no-progress", "--network-init",
+             "flax"]  # fmt: skip
     assert train.main([*flags, "--out", str(out)]) == 2
     assert "'flax' is an sbx option" in capsys.readouterr().err and not out.exists()

@@ -227,15 +227,16 @@ def test_backend_and_matmul_dtype_reach_every_run_and_are_checked(tmp_path, caps
     assert RunDir(run_path(tmp_path, 0)).read_config_json()["matmul_dtype"] == "bfloat16"
     assert "--matmul-dtype bfloat16" in run_path(tmp_path, 0).with_name("seed0.log").read_text()
     capsys.readouterr()
-    cases = [(["--matmul-dtype", "bfloat16", "--backend", "sb3"], "done    "), ([], "done    "),
-             (["--matmul-dtype", "float32"], "conflict"), (["--backend", "sbx"], "conflict")]  # fmt: skip
+    cases = [(["--matmul-dtype", "bfloat16", "--backend", "sbx"], "done    "), ([], "done    "),
+             (["--matmul-dtype", "float32"], "conflict"), (["--backend", "sb3"], "conflict"),
+             (["--network-init", "flax"], "conflict")]  # fmt: skip
     for flags, state in cases:
         assert sweep.main([*TINY, "--seeds", "0", *flags, "--out", str(tmp_path), "--dry-run"]) == 0
         assert f"{state} PandaReach-v0/future/d0.05/seed0" in capsys.readouterr().out
     assert sweep.main([*TINY, "--seeds", "0", "--matmul-dtype", "float32", "--out", str(tmp_path)]) == 1
     assert "matmul_dtype='bfloat16', not 'float32'" in capsys.readouterr().err
-    assert sweep.main([*TINY, "--seeds", "0", "--backend", "sbx", "--out", str(tmp_path), "--dry-run"]) == 0
-    assert "backend='sb3', not 'sbx'" in capsys.readouterr().out
+    assert sweep.main([*TINY, "--seeds", "0", "--backend", "sb3", "--out", str(tmp_path), "--dry-run"]) == 0
+    assert "backend='sbx', not 'sb3'" in capsys.readouterr().out
 
 
 def test_missing_ray_is_one_clear_error(tmp_path, capsys, monkeypatch):
@@ -252,7 +253,8 @@ def test_ray_sweep_retries_a_dead_worker_from_its_checkpoint(tmp_path):
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=ROOT)
     try:
         wait_for(lambda: mid_run_checkpoint(run_path(tmp_path, 0)), 150, "a checkpoint of seed0")
-        worker = next(parent for _, parent in trainings(run_path(tmp_path, 0)))
+        ((training, worker),) = trainings(run_path(tmp_path, 0))
+        assert os.getpriority(os.PRIO_PROCESS, training) == 0  # not Ray's worker niceness of 15
         os.kill(worker, signal.SIGKILL)
         output, _ = process.communicate(timeout=150)
     finally:

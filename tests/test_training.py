@@ -79,7 +79,7 @@ def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -
     assert run.metrics_csv.read_text().count("\n") == len(rows) + 1
     assert run.read_config_json()["resumes"][0]["at_timesteps"] == killed_at
 
-    assert load_policy(run.final_model).num_timesteps == 1600
+    assert load_policy(run.final_model, "cpu", "sbx").num_timesteps == 1600
     with open(run.latest_checkpoint() / "replay_buffer.pkl", "rb") as file:
         buffer = pickle.load(file)
     assert buffer.pos == 1600 and (buffer.ep_length[:1600] == 50).all()  # every transition, in whole episodes

@@ -24,6 +24,7 @@ from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
 from baselines.run_settings import (
     BACKENDS,
+    DEFAULT_BACKEND,
     MATMUL_DTYPES,
     NETWORK_INITS,
     SETTINGS,
@@ -95,8 +96,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--backend",
         choices=BACKENDS,
-        help="training backend of a new run: sb3 (PyTorch, sb3_contrib.TQC) or sbx (Jax, sbx.TQC; the sbx "
-        "extra); default sb3; with --resume the run's own",
+        help=f"training backend of a new run: sbx (Jax, sbx.TQC) or sb3 (PyTorch, sb3_contrib.TQC, the paper's "
+        f"reference); default {DEFAULT_BACKEND}; with --resume the run's own",
     )
     parser.add_argument(
         "--matmul-dtype",
