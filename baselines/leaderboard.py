@@ -483,7 +483,7 @@ def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
     task_spec(spec["env_id"])
     if spec["preset"] not in PRESETS:
         raise UserError(f"spec {path}: unknown preset {spec['preset']!r}; known: {', '.join(PRESETS)}")
-    spec.update(new_run_settings(*(spec.get(name) for name in SETTINGS)))
+    spec.update(new_run_settings(spec))
     problems = settings_problems(spec)
     if problems:
         raise UserError(f"spec {path}: {'; '.join(problems)}")

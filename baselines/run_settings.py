@@ -49,16 +49,19 @@ SETTINGS = ("backend", "matmul_dtype", "network_init")
 #: The initialisation each backend's runs had before ``network_init`` was recorded: its library's own.
 _NATIVE_INIT = {"sb3": "torch", "sbx": "flax"}
 _CHOICES = {"backend": BACKENDS, "matmul_dtype": MATMUL_DTYPES, "network_init": NETWORK_INITS}
+_NEW_RUN_DEFAULTS = {
+    "backend": DEFAULT_BACKEND,
+    "matmul_dtype": DEFAULT_MATMUL_DTYPE,
+    "network_init": DEFAULT_NETWORK_INIT,
+}
 
 
-def new_run_settings(
-    backend: str | None = None, matmul_dtype: str | None = None, network_init: str | None = None
-) -> dict[str, str]:
-    """The settings of a new run, defaults filled in for what is ``None``."""
+def new_run_settings(given: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The settings of a new run: those of ``given`` (a spec, parsed flags' ``vars()``, ...) that are set, the
+    defaults for those missing or ``None``."""
+    given = given or {}
     return {
-        "backend": backend or DEFAULT_BACKEND,
-        "matmul_dtype": matmul_dtype or DEFAULT_MATMUL_DTYPE,
-        "network_init": network_init or DEFAULT_NETWORK_INIT,
+        name: default if given.get(name) is None else given[name] for name, default in _NEW_RUN_DEFAULTS.items()
     }
 
 

@@ -37,6 +37,7 @@ from baselines.errors import UserError, run_command
 from baselines.run_settings import (
     BACKENDS,
     DEFAULT_BACKEND,
+    DEFAULT_NETWORK_INIT,
     MATMUL_DTYPES,
     NETWORK_INITS,
     SETTINGS,
@@ -634,8 +635,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--network-init",
         choices=NETWORK_INITS,
-        help="network initialisation of the runs, passed to ppb train (default: ppb train's, torch; a run "
-        "already trained with another fails)",
+        help=f"network initialisation of the runs, passed to ppb train (default: ppb train's, "
+        f"{DEFAULT_NETWORK_INIT}; a run already trained with another fails)",
     )
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local (default) or ray")
     parser.add_argument(

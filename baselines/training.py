@@ -302,7 +302,7 @@ def start(
         raise UserError(
             f"{run.path} is not empty; pass --resume to continue the run in it, or choose another --out"
         )
-    settings = {**new_run_settings(), **(settings or {})}
+    settings = new_run_settings(settings)
     problems = settings_problems(settings)
     if problems:
         raise UserError("; ".join(problems))
@@ -360,14 +360,15 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
         raise UserError(f"{run.path} has no checkpoint to resume from")
     state, rng = run.read_checkpoint(checkpoint)
     model_file, buffer_file = checkpoint / "model.zip", checkpoint / "replay_buffer.pkl"
-    backend = run_settings(run)["backend"]
+    settings = run_settings(run)
+    backend = settings["backend"]
     algorithm = algorithm_class(backend)
     model = _load_file(
         model_file,
         lambda: algorithm.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard)),
     )
     _load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
-    use_matmul_dtype(model, run_settings(run)["matmul_dtype"], backend)
+    use_matmul_dtype(model, settings["matmul_dtype"], backend)
     if model.num_timesteps != state["num_timesteps"]:
         raise UserError(
             f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "

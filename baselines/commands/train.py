@@ -25,6 +25,7 @@ from baselines.errors import UserError, run_command
 from baselines.run_settings import (
     BACKENDS,
     DEFAULT_BACKEND,
+    DEFAULT_NETWORK_INIT,
     MATMUL_DTYPES,
     NETWORK_INITS,
     SETTINGS,
@@ -108,8 +109,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--network-init",
         choices=NETWORK_INITS,
-        help="initialisation of a new run's networks: torch (default; PyTorch's nn.Linear, what sb3 uses) or "
-        "flax (sbx only: flax's nn.Dense, LeCun-normal kernels and zero biases); with --resume the run's own",
+        help=f"initialisation of a new run's networks: torch (PyTorch's nn.Linear, what sb3 uses) or flax (sbx "
+        f"only: flax's nn.Dense, LeCun-normal kernels and zero biases); default {DEFAULT_NETWORK_INIT}; with "
+        "--resume the run's own",
     )
     parser.add_argument(
         "--device",
@@ -177,9 +179,7 @@ def _absolute(plugin: str) -> str:
 
 def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
     """With --resume, run-defining flags may only repeat the run's values."""
-    from baselines.training import run_settings
-
-    config = {**run_dir.read_config().to_json(), **run_settings(run_dir)}
+    config = {**run_dir.read_config().to_json(), **recorded_settings(run_dir.read_config_json())}
     keys = (*DEFAULTS, "env_id", "distance_threshold", "rotation_threshold", *SETTINGS)
     given = {key: getattr(args, key) for key in keys}
     if args.plugins:
@@ -199,7 +199,7 @@ def _train(args: argparse.Namespace) -> int:
         _check_resume_flags(args, run_dir)
         settings = recorded_settings(run_dir.read_config_json())
     else:
-        settings = new_run_settings(*(getattr(args, name) for name in SETTINGS))
+        settings = new_run_settings(vars(args))
     backend = settings["backend"]
 
     import torch
