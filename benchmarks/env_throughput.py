@@ -4,8 +4,9 @@ For every registered environment (or those given with --env) this measures, inte
 so that machine noise hits all alike:
 
 * ``env``: ``gymnasium.make(ID)`` stepped with seeded random actions, resets included;
-* ``physics``: the same model replaying the very controls that the env run produced, 20 ``mj_step`` per env
-  step and the same episode starts, with nothing else: the most any env on this model can reach;
+* ``physics``: the same model replaying the very controls that the env run produced (recorded in a second,
+  untimed run with the same seed), 20 ``mj_step`` per env step and the same episode starts, with nothing
+  else: the most any env on this model can reach;
 * ``panda-gym``: the panda-gym v3 env of the same task where there is one and panda-gym is installed;
 * ``make``: the time ``gymnasium.make(ID)`` takes (model built from the URDF, compiled, controller set up).
 
@@ -13,7 +14,9 @@ It prints the median steps/s of each and the ratios env/physics and env/panda-gy
 of this process's CPU time (``time.process_time``), so that other jobs on the machine change them much less
 than wall-clock rates (all three run in this one process; panda-gym's PyBullet too, in DIRECT mode).
 
-    python benchmarks/env_throughput.py --steps 2000 --rounds 3
+    OMP_NUM_THREADS=1 taskset -c 1 python benchmarks/env_throughput.py --steps 2000 --rounds 5
+
+Pin it to one core (``taskset``): moves between cores changed a rate by up to 8% from run to run.
 """
 
 from __future__ import annotations
@@ -51,12 +54,24 @@ class Recording:
     starts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
 
 
-def time_env(env_id: str, steps: int, seed: int, record: Recording | None = None) -> float:
-    """Steps per second of ``gymnasium.make(env_id)`` under random actions."""
+def time_env(env_id: str, steps: int, seed: int) -> float:
+    """Steps per second of ``gymnasium.make(env_id)`` under seeded random actions."""
+    return _run_env(env_id, steps, seed, None)
+
+
+def record_env(env_id: str, steps: int, seed: int) -> Recording:
+    """The controls and episode starts of the very run :func:`time_env` times (same seed, deterministic),
+    recorded in a run of their own, so that the recording costs the timed run nothing."""
+    recording = Recording()
+    _run_env(env_id, steps, seed, recording)
+    return recording
+
+
+def _run_env(env_id: str, steps: int, seed: int, record: Recording | None) -> float:
     env = gym.make(env_id)
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(steps)]
-    data = env.unwrapped.data if record is not None else None
+    data = env.unwrapped.data if record is not None else None  # panda-gym's envs have no MjData
 
     def snapshot(index: int) -> None:
         record.starts[index] = (data.qpos.copy(), data.qvel.copy(), data.mocap_pos.copy())
@@ -137,9 +152,9 @@ def main() -> None:
         for round_index in range(args.rounds):
             for env_id in env_ids:
                 samples[env_id]["make"].append(time_make(env_id))
-                recording = Recording()
-                samples[env_id]["env"].append(time_env(env_id, args.steps, args.seed + round_index, recording))
-                samples[env_id]["physics"].append(time_physics(env_id, recording))
+                seed = args.seed + round_index
+                samples[env_id]["env"].append(time_env(env_id, args.steps, seed))
+                samples[env_id]["physics"].append(time_physics(env_id, record_env(env_id, args.steps, seed)))
                 if not args.no_panda_gym and env_id in PANDA_GYM_IDS and env_id not in failures:
                     result = time_panda_gym(PANDA_GYM_IDS[env_id], args.steps, args.seed + round_index)
                     if isinstance(result, str):

@@ -19,6 +19,7 @@ the fingertip distance (m, 1) unless the gripper is blocked, the hand yaw (rad, 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,9 +122,9 @@ class PandaArm:
         self.robot, self.controller, self.layout = robot, controller, layout
         self.max_step_size, self.max_yaw_step = max_step_size, max_yaw_step
         self._finger_index, self._yaw_index = layout.finger_index, layout.yaw_index
-        self._finger_observation_index = layout.finger_observation_index
-        self._yaw_observation_index = layout.yaw_observation_index
-        self._observation_size = layout.observation_size  # read every step by the env
+        # Finger before yaw, as the layout orders them.
+        self._observes_finger = layout.finger_observation_index is not None
+        self._observes_yaw = layout.yaw_observation_index is not None
 
     @property
     def action_size(self) -> int:
@@ -131,7 +132,7 @@ class PandaArm:
 
     @property
     def observation_size(self) -> int:
-        return self._observation_size
+        return self.layout.observation_size
 
     def reset(self) -> None:
         """Put the arm at rest at :data:`HOME_ARM_QPOS`, the fingers open (closed with a blocked gripper), and
@@ -140,16 +141,17 @@ class PandaArm:
         self.robot.reset(HOME_ARM_QPOS, opening)
         self.controller.reset(HOME_ARM_QPOS)
 
-    def apply(self, action: np.ndarray) -> None:
-        """Command the servos for one control step from ``action`` (float64, shape ``(action_size,)``,
-        entries in [-1, 1]): the TCP target is the measured TCP plus the translation times
-        :attr:`max_step_size`, the yaw target the measured yaw plus the yaw dimension times
-        :attr:`max_yaw_step` (within +-:data:`MAX_HAND_YAW`; zero without yaw control), the finger opening
-        the measured one plus the finger dimension times :data:`MAX_FINGER_OPENING` (within its range;
-        closed with a blocked gripper)."""
-        robot = self.robot
-        target_position = robot.tcp_position + action[:TRANSLATION_SIZE] * self.max_step_size
-        # Scalars are clipped with min/max: np.clip's dispatch costs 3 us, a percent of a step.
+    def apply(self, action: Sequence[float]) -> None:
+        """Command the servos for one control step from ``action`` (``action_size`` floats in [-1, 1]): the TCP
+        target is the measured TCP plus the translation times :attr:`max_step_size`, the yaw target the
+        measured yaw plus the yaw dimension times :attr:`max_yaw_step` (within +-:data:`MAX_HAND_YAW`; zero
+        without yaw control), the finger opening the measured one plus the finger dimension times
+        :data:`MAX_FINGER_OPENING` (within its range; closed with a blocked gripper)."""
+        robot, step = self.robot, self.max_step_size
+        # In Python floats, to the same values as NumPy's (a step's hot path: each NumPy call there costs
+        # 2-4 us, its code cold after the physics; np.clip's dispatch alone 3).
+        x, y, z = robot.tcp_position.tolist()
+        target_position = (x + action[0] * step, y + action[1] * step, z + action[2] * step)
         target_yaw = 0.0
         if self._yaw_index is not None:
             yaw = robot.tcp_yaw + float(action[self._yaw_index]) * self.max_yaw_step
@@ -158,20 +160,23 @@ class PandaArm:
         if self._finger_index is not None:
             opening = robot.finger_opening + float(action[self._finger_index]) * MAX_FINGER_OPENING
             opening = min(max(opening, 0.0), MAX_FINGER_OPENING)
-        arm_velocity = self.controller.compute(target_position, target_yaw, robot.arm_qpos)
-        robot.track(robot.arm_qpos, arm_velocity, opening)
+        arm_qpos = robot.arm_qpos
+        robot.track(arm_qpos, self.controller.compute(target_position, target_yaw, arm_qpos), opening)
 
-    def observe(self, out: np.ndarray) -> None:
-        """Write the robot's share of the observation into ``out`` (shape ``(observation_size,)``, any float
-        dtype): TCP position (m), TCP linear velocity (m/s), then the finger opening (m) and the hand yaw
-        (rad) where they are controlled."""
+    def observation_parts(self) -> list[np.ndarray | list[float]]:
+        """The robot's share of the observation, in parts to concatenate (float64): TCP position (m), TCP
+        linear velocity (m/s), then the finger opening (m) and the hand yaw (rad) where they are controlled.
+        Views of the simulation state, valid until the next physics step."""
         robot = self.robot
-        out[0:3] = robot.tcp_position
-        out[3:6] = robot.tcp_linear_velocity
-        if self._finger_observation_index is not None:
-            out[self._finger_observation_index] = robot.finger_opening
-        if self._yaw_observation_index is not None:
-            out[self._yaw_observation_index] = robot.tcp_yaw
+        parts: list[np.ndarray | list[float]] = [robot.tcp_position, robot.tcp_linear_velocity]
+        scalars = []
+        if self._observes_finger:
+            scalars.append(robot.finger_opening)
+        if self._observes_yaw:
+            scalars.append(robot.tcp_yaw)
+        if scalars:
+            parts.append(scalars)
+        return parts
 
     # -- building actions, for scripted policies --------------------------------------------------------
     def action(self, translation: np.ndarray, finger: float = 0.0, yaw: float = 0.0) -> np.ndarray:

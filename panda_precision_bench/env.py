@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -140,7 +141,6 @@ class PandaGoalEnv(GoalEnv):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.arm.action_size,), dtype=np.float32)
         self._observation: dict[str, np.ndarray] | None = None
         self._fingerprint: str | None = None
-        self._observation_size = self.arm.observation_size + len(self.task.observation())
         self._reset_physics(np.random.default_rng(0))
         sample = self._get_obs()
         goal_space = gym.spaces.Box(-OBSERVATION_BOUND, OBSERVATION_BOUND, (self.goal_layout.size,), np.float32)
@@ -303,22 +303,27 @@ class PandaGoalEnv(GoalEnv):
         return observation, reward, terminated, False, info
 
     def _physics_failed(self) -> bool:
-        # After a divergence MuJoCo resets the state itself and counts an instability warning.
-        return bool(self.data.warning.number[_INSTABILITY_WARNINGS].any() or not np.isfinite(self.data.qpos).all())
+        # After a divergence MuJoCo resets the state itself and counts an instability warning. The sum of qpos
+        # is finite exactly when every entry is (MuJoCo keeps them far below overflow); in Python floats, as
+        # the counts, because each NumPy call costs 2-4 us here (its code cold after the physics).
+        counts = self.data.warning.number.tolist()
+        return any(counts[warning] for warning in _INSTABILITY_WARNINGS) or not math.isfinite(
+            sum(self.data.qpos.tolist())
+        )
 
-    def _check_action(self, action: np.ndarray) -> np.ndarray:
+    def _check_action(self, action: np.ndarray) -> list[float]:
+        """The action as floats clipped to [-1, 1]; an error for a wrong shape or a non-finite entry."""
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
-        if not np.isfinite(action).all():
+        values = action.tolist()  # Python floats: np.isfinite and np.clip cost 2-4 us each here
+        if not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {action}")
-        return np.clip(action, -1.0, 1.0)
+        return [min(max(value, -1.0), 1.0) for value in values]
 
     def _get_obs(self) -> dict[str, np.ndarray]:
-        observation = np.empty(self._observation_size, dtype=np.float32)
-        robot_size = self.arm.observation_size
-        self.arm.observe(observation[:robot_size])
-        observation[robot_size:] = self.task.observation()
+        # One concatenate into float32 rather than writes into an empty array: each NumPy call costs 2-4 us here.
+        observation = np.concatenate((*self.arm.observation_parts(), self.task.observation()), dtype=np.float32)
         np.minimum(observation, OBSERVATION_BOUND, out=observation)
         np.maximum(observation, -OBSERVATION_BOUND, out=observation)
         self._observation = {
@@ -331,9 +336,12 @@ class PandaGoalEnv(GoalEnv):
     def _outcome(self, observation: dict[str, np.ndarray]) -> tuple[float, dict[str, Any]]:
         """Reward and info of an observation."""
         distance, angle, success = self._evaluate(observation["achieved_goal"], observation["desired_goal"])
-        info: dict[str, Any] = {"is_success": bool(success), "distance": float(distance)}
+        is_success = bool(success)
+        info: dict[str, Any] = {"is_success": is_success, "distance": float(distance)}
         if angle is not None:
             info["angle"] = float(angle)
+        if self.reward_type == "sparse":  # _reward's values, without its two NumPy calls
+            return (0.0 if is_success else -1.0), info
         return float(self._reward(distance, angle, success)), info
 
     # -- rendering -------------------------------------------------------------------------------------

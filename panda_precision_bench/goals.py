@@ -25,11 +25,29 @@ def quaternion_angle(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
     """
     q1 = np.asarray(q1, dtype=np.float64)
     q2 = np.asarray(q2, dtype=np.float64)
+    if (
+        q1.ndim == 1 and q2.ndim == 1
+    ):  # the per-step case, in Python floats: the same operations, a tenth of the time
+        return _quaternion_angle_single(q1.tolist(), q2.tolist())
     w1, v1 = q1[..., :1], q1[..., 1:]
     w2, v2 = q2[..., :1], q2[..., 1:]
     relative_w = np.abs(np.sum(q1 * q2, axis=-1))
     relative_xyz = w1 * v2 - w2 * v1 - np.cross(v1, v2)
     return 2.0 * np.arctan2(np.sqrt(np.square(relative_xyz).sum(axis=-1)), relative_w)
+
+
+def _quaternion_angle_single(q1: list[float], q2: list[float]) -> np.float64:
+    """:func:`quaternion_angle` of one pair, to the same bits: NumPy sums 3 or 4 terms left to right as here,
+    and the last step stays NumPy's ``arctan2`` (``math.atan2`` differs from it in the last bit for about 0.6%
+    of angles)."""
+    w1, x1, y1, z1 = q1
+    w2, x2, y2, z2 = q2
+    relative_w = abs(w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2)
+    relative_x = w1 * x2 - w2 * x1 - (y1 * z2 - z1 * y2)
+    relative_y = w1 * y2 - w2 * y1 - (z1 * x2 - x1 * z2)
+    relative_z = w1 * z2 - w2 * z1 - (x1 * y2 - y1 * x2)
+    norm_xyz = math.sqrt(relative_x * relative_x + relative_y * relative_y + relative_z * relative_z)
+    return 2.0 * np.arctan2(norm_xyz, relative_w)
 
 
 def wrap_angle(angle: float) -> float:
@@ -80,6 +98,10 @@ class GoalLayout:
     def position_distance(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
         """Largest Euclidean distance over the goal's positions (each object must be within threshold)."""
         n = 3 * self.n_positions
+        if self.n_positions == 1:  # the same values without the reshape and the max over one position
+            if not self.has_orientation:  # nor the slices
+                return np.sqrt(np.square(achieved - desired).sum(axis=-1))
+            return np.sqrt(np.square(achieved[..., :3] - desired[..., :3]).sum(axis=-1))
         shape = achieved.shape[:-1] + (self.n_positions, 3)
         difference = (achieved[..., :n] - desired[..., :n]).reshape(shape)
         return np.sqrt(np.square(difference).sum(axis=-1)).max(axis=-1)

@@ -192,6 +192,16 @@ def build_ik_model() -> mujoco.MjModel:
     return spec.compile()
 
 
+def _index(ids: np.ndarray) -> slice | np.ndarray:
+    """``ids`` as a slice where they are consecutive (the robot's joints and actuators are, in every scene
+    built here), else as an index array: a slice reads a view and writes without fancy indexing, at a third
+    of the cost, which a step's several state accesses add up to."""
+    ids = np.asarray(ids)
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids.copy()
+
+
 class PandaRobot:
     """Reads and commands the Panda inside a compiled scene.
 
@@ -205,12 +215,13 @@ class PandaRobot:
         self.model, self.data = model, data
         arm_ids = [model.joint(prefix + name).id for name in ARM_JOINTS]
         finger_ids = [model.joint(prefix + name).id for name in FINGER_JOINTS]
-        self.arm_qpos_adr = model.jnt_qposadr[arm_ids].copy()
-        self.arm_dof_adr = model.jnt_dofadr[arm_ids].copy()
-        self.finger_qpos_adr = model.jnt_qposadr[finger_ids].copy()
-        self.finger_dof_adr = model.jnt_dofadr[finger_ids].copy()
-        self.arm_actuators = np.array([model.actuator(f"{prefix}actuator{i + 1}").id for i in range(7)])
-        self.arm_setpoint_adr = model.actuator_actadr[self.arm_actuators].copy()
+        self.arm_qpos_adr = _index(model.jnt_qposadr[arm_ids])
+        self.arm_dof_adr = _index(model.jnt_dofadr[arm_ids])
+        self.finger_qpos_adr = _index(model.jnt_qposadr[finger_ids])
+        self.finger_dof_adr = _index(model.jnt_dofadr[finger_ids])
+        actuator_ids = np.array([model.actuator(f"{prefix}actuator{i + 1}").id for i in range(7)])
+        self.arm_actuators = _index(actuator_ids)
+        self.arm_setpoint_adr = _index(model.actuator_actadr[actuator_ids])
         self._feed_forward = ARM_KV / ARM_KP
         self.finger_actuator = model.actuator(prefix + FINGER_ACTUATOR).id
         self.tcp_site = model.site(prefix + TCP_SITE).id
@@ -246,7 +257,8 @@ class PandaRobot:
 
     @property
     def arm_qpos(self) -> np.ndarray:
-        return self.data.qpos[self.arm_qpos_adr]
+        """Arm joint positions (radians, shape (7,)), a copy."""
+        return self.data.qpos[self.arm_qpos_adr].copy()
 
     @property
     def finger_opening(self) -> float:

@@ -90,9 +90,9 @@ def test_targets_are_clipped_to_the_workspace(env):
     assert env.robot.tcp_position[2] == pytest.approx(workspace.high[2], abs=1e-3)
     _run_controller(env, (0.0, 0.0, -2.0), 0.0, steps=60)
     assert env.robot.tcp_position[2] == pytest.approx(workspace.low[2], abs=1e-3)
-    np.testing.assert_array_equal(
-        workspace.clip(np.array([9.0, -9.0, -9.0])), [workspace.high[0], *workspace.low[1:]]
-    )
+    assert workspace.clip(9.0, -9.0, -9.0) == (workspace.high[0], *workspace.low[1:])
+    assert workspace.clip(0.1, 0.2, 0.3) == (0.1, 0.2, 0.3)
+    assert Workspace(low=(0, 0, 0), high=(1, 1, 1)).clip(-1.0, 0.5, 2.0) == (0.0, 0.5, 1.0)
 
 
 def test_workspace_validation():

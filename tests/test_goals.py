@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from panda_precision_bench.goals import quaternion_angle
+from panda_precision_bench.goals import GoalLayout, quaternion_angle
 from panda_precision_bench.registry import TASKS
 from panda_precision_bench.scripted import scripted_policy
 
@@ -49,3 +49,36 @@ def test_rollout_goals_against_themselves_succeed_at_1e_4_rad(env_id):
     assert (rewards == 0.0).all()
     shifted = env.unwrapped.compute_reward(achieved[1:], achieved[:-1], {})
     assert (shifted < 0).any()  # the threshold is tight enough to fail on moving objects
+
+
+@pytest.mark.parametrize(
+    ("n_positions", "has_orientation"), [(1, False), (1, True), (2, False)], ids=["position", "pose", "two"]
+)
+@pytest.mark.parametrize("batch", [(), (5,), (2, 3)], ids=["single", "batch", "grid"])
+def test_position_distance_is_the_largest_distance_over_the_positions(n_positions, has_orientation, batch):
+    layout = GoalLayout(n_positions, has_orientation)
+    rng = np.random.default_rng(n_positions + 2 * has_orientation)
+    achieved = rng.normal(size=(*batch, layout.size)).astype(np.float32)
+    desired = rng.normal(size=(*batch, layout.size)).astype(np.float32)
+    positions = 3 * n_positions
+    per_position = np.linalg.norm(
+        (achieved[..., :positions] - desired[..., :positions]).reshape(*batch, n_positions, 3), axis=-1
+    )
+    distance = layout.position_distance(achieved, desired)
+    assert np.shape(distance) == batch and distance.dtype == np.float32
+    np.testing.assert_allclose(distance, per_position.max(axis=-1), rtol=1e-6)
+    if has_orientation:  # the quaternion plays no part
+        desired[..., -4:] = -desired[..., -4:]
+        np.testing.assert_array_equal(layout.position_distance(achieved, desired), distance)
+
+
+def test_the_angle_of_one_pair_is_the_batched_angle_to_the_bit():
+    # A step computes one pair in Python floats; HER's relabelling batches through NumPy: both must agree.
+    first = _unit_quaternions(3000, seed=3)
+    near = first + 10.0 ** np.random.default_rng(4).uniform(-8, 0, size=(3000, 1)) * _unit_quaternions(3000, 5)
+    for dtype in (np.float64, np.float32):
+        achieved, desired = first.astype(dtype), (near / np.linalg.norm(near, axis=1, keepdims=True)).astype(dtype)
+        batched = quaternion_angle(achieved, desired)
+        single = np.array([quaternion_angle(a, d) for a, d in zip(achieved, desired, strict=True)])
+        np.testing.assert_array_equal(single, batched)
+        assert isinstance(quaternion_angle(achieved[0], desired[0]), np.float64)

@@ -5,7 +5,8 @@ the TCP towards the target position with the gripper pointing down at the target
 keeps the elbow near the home configuration in the arm's null space, and the joint position and velocity
 limits of the URDF (mink's ``ConfigurationLimit`` and ``VelocityLimit``) bound the step. Both limits are boxes
 on the joint displacement, so they are passed to daqp as one pair of bounds instead of 28 general inequality
-rows; that and calling daqp directly cut a control step from 98 to 40 us (warm caches) with the same solution
+rows; that, calling daqp directly and assembling the objective with fewer NumPy calls cut a control step from
+98 to 30 us (warm caches; 47 inside a step, where its code is cold after the physics) with the same solution
 (``tests/test_controller.py`` checks it against ``mink.solve_ik``). The solution is a joint velocity for the
 control period, which the arm servos follow as a ramp from the measured configuration
 (:meth:`panda_precision_bench.robot.PandaRobot.track`).
@@ -17,10 +18,13 @@ winds up and the pressing force stays bounded.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import daqp
 import mink
+import mujoco
 import numpy as np
 
 from panda_precision_bench.robot import TCP_SITE, build_ik_model, joint_velocity_limits
@@ -42,11 +46,12 @@ def downward_rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _DOWN
 
 
-def downward_pose(position: np.ndarray, yaw: float) -> mink.SE3:
-    """TCP pose at ``position`` pointing down at ``yaw``: the quaternion of Rz(yaw) @ Rx(pi) is
+def downward_pose(position: Sequence[float], yaw: float) -> mink.SE3:
+    """TCP pose at ``position`` (x, y, z) pointing down at ``yaw``: the quaternion of Rz(yaw) @ Rx(pi) is
     (0, cos(yaw/2), sin(yaw/2), 0), written out because building it from the matrix costs a tenth of a solve."""
     half = 0.5 * yaw
-    return mink.SE3(np.array([0.0, np.cos(half), np.sin(half), 0.0, *position]))
+    x, y, z = position
+    return mink.SE3(np.array((0.0, math.cos(half), math.sin(half), 0.0, x, y, z)))
 
 
 @dataclass(frozen=True)
@@ -59,18 +64,19 @@ class Workspace:
 
     low: tuple[float, float, float] = (-0.40, -0.40, 0.012)
     high: tuple[float, float, float] = (0.30, 0.40, 0.45)
-    _low: np.ndarray = field(init=False, repr=False, compare=False)
-    _high: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         low, high = np.asarray(self.low, dtype=float), np.asarray(self.high, dtype=float)
         if low.shape != (3,) or high.shape != (3,) or not np.all(low < high):
             raise ValueError(f"workspace needs three lower bounds below three upper bounds, got {self}")
-        object.__setattr__(self, "_low", low)
-        object.__setattr__(self, "_high", high)
+        object.__setattr__(self, "low", tuple(low.tolist()))
+        object.__setattr__(self, "high", tuple(high.tolist()))
 
-    def clip(self, position: np.ndarray) -> np.ndarray:
-        return np.minimum(np.maximum(position, self._low), self._high)  # np.clip's dispatch costs 3 us
+    def clip(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        """The point of the box nearest to (x, y, z). In Python floats: on a step's hot path each NumPy call
+        costs 2-4 us, its code cold after the physics."""
+        (low_x, low_y, low_z), (high_x, high_y, high_z) = self.low, self.high
+        return min(max(x, low_x), high_x), min(max(y, low_y), high_y), min(max(z, low_z), high_z)
 
 
 DEFAULT_WORKSPACE = Workspace()
@@ -98,16 +104,29 @@ class EndEffectorController:
             lm_damping=_LM_DAMPING,
         )
         self._posture_task = mink.PostureTask(model, cost=_POSTURE_COST)
-        # The posture task's Hessian is constant (its Jacobian is the identity on hinge joints) and its gradient
-        # is that Hessian times its error: computing only the error saves 6 us a step.
+        # The QP's objective is mink.solve_ik's, assembled here in the same floating-point operations (so the
+        # same bits; tests/test_controller.py checks the solution against mink.solve_ik) with fewer NumPy calls:
+        # the frame task's cost weights are fixed, and so is the posture task's Hessian (its Jacobian is the
+        # identity on hinge joints), a diagonal whose product with the posture error is the diagonal times it;
+        # that error, mj_differentiatePos on hinge joints, is q minus the posture target, to the bit.
+        if not np.all(model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE):
+            raise ValueError("the posture error below assumes the IK model has hinge joints only")
+        if self._frame_task.gain != 1.0:
+            raise ValueError("the objective below assumes the frame task's gain is 1")
+        self._negative_cost = -self._frame_task.cost
+        self._cost_column = self._frame_task.cost[:, None]
         self._posture_task.set_target(self.configuration.q)
-        self._posture_hessian = self._posture_task.compute_qp_objective(self.configuration).H.copy()
+        posture_hessian = self._posture_task.compute_qp_objective(self.configuration).H
+        self._posture_diagonal = np.diag(posture_hessian).copy()
+        if not np.array_equal(np.diag(self._posture_diagonal), posture_hessian):
+            raise RuntimeError("the posture task's Hessian is not diagonal: does the IK model have a free joint?")
         # mink.ConfigurationLimit's bounds (its default gain: approach a joint limit by at most 95% of the
-        # remaining range per step) and mink.VelocityLimit's, as boxes on the displacement over control_dt.
-        self._lower, self._upper = model.jnt_range[:, 0].copy(), model.jnt_range[:, 1].copy()
-        self._max_step = control_dt * np.array(
-            [joint_velocity_limits()[model.joint(j).name] for j in range(model.njnt)]
-        )
+        # remaining range per step) and mink.VelocityLimit's, as boxes on the displacement over control_dt;
+        # lower bounds in row 0, upper in row 1, so that each operation computes both.
+        self._limits = model.jnt_range.T.copy()
+        max_step = control_dt * np.array([joint_velocity_limits()[model.joint(j).name] for j in range(model.njnt)])
+        self._step_floor = np.stack([-max_step, np.full_like(max_step, -np.inf)])
+        self._step_ceiling = np.stack([np.full_like(max_step, np.inf), max_step])
         self._no_rows = np.zeros((0, model.nv))
         self._sense = np.zeros(model.nv, dtype=np.intc)
 
@@ -129,22 +148,35 @@ class EndEffectorController:
         """Make ``arm_qpos`` the posture the null space is drawn to."""
         self._posture_task.set_target(arm_qpos)
 
-    def compute(self, target_position: np.ndarray, target_yaw: float, measured_arm_qpos: np.ndarray) -> np.ndarray:
+    def compute(
+        self, target_position: Sequence[float], target_yaw: float, measured_arm_qpos: np.ndarray
+    ) -> np.ndarray:
         """Arm joint velocity (rad/s, shape (7,)) that brings the TCP from ``measured_arm_qpos`` to
-        ``target_position`` at ``target_yaw`` in one control period, within the joint limits.
+        ``target_position`` (x, y, z) at ``target_yaw`` in one control period, within the joint limits.
 
         The target is clipped to the workspace first.
         """
-        configuration = self.configuration
+        configuration, frame_task = self.configuration, self._frame_task
         configuration.update(measured_arm_qpos)
-        self._frame_task.set_target(downward_pose(self.workspace.clip(target_position), target_yaw))
-        hessian, gradient = self._frame_task.compute_qp_objective(configuration)
-        hessian = hessian + self._posture_hessian
-        hessian.flat[:: hessian.shape[0] + 1] += _DAMPING
-        gradient = gradient + self._posture_hessian @ self._posture_task.compute_error(configuration)
-        q = configuration.q
-        upper = np.minimum(self._max_step, _LIMIT_GAIN * (self._upper - q))
-        lower = np.maximum(-self._max_step, _LIMIT_GAIN * (self._lower - q))
+        frame_task.set_target(downward_pose(self.workspace.clip(*target_position), target_yaw))
+        error = frame_task.compute_error(configuration)
+        jacobian = frame_task.compute_jacobian(configuration)
+        # mink's Task._assemble_qp: weighted residual, Gauss-Newton Hessian with Levenberg-Marquardt damping.
+        weighted_error = self._negative_cost * error
+        weighted_jacobian = self._cost_column * jacobian
+        mu = frame_task.lm_damping * float(weighted_error @ weighted_error)
+        hessian = weighted_jacobian.T @ weighted_jacobian
+        diagonal = hessian.reshape(-1)[:: hessian.shape[0] + 1]  # a view: matmul's result is C-contiguous
+        if mu > 0.0:
+            diagonal += mu
+        diagonal += self._posture_diagonal
+        diagonal += _DAMPING
+        posture_error = measured_arm_qpos - self._posture_task.target_q
+        gradient = self._posture_diagonal * posture_error - weighted_error @ weighted_jacobian
+        bounds = _LIMIT_GAIN * (self._limits - measured_arm_qpos)  # measured_arm_qpos: configuration.q's values
+        np.maximum(bounds, self._step_floor, out=bounds)
+        np.minimum(bounds, self._step_ceiling, out=bounds)
+        lower, upper = bounds
         np.maximum(upper, lower, out=upper)  # a joint already past its limit may stay there, not go further
         step, _, exitflag, _ = daqp.solve(hessian, gradient, self._no_rows, upper, lower, self._sense)
         if exitflag <= 0:

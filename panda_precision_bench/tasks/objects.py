@@ -104,12 +104,15 @@ class FreeBody:
         self.data = data
         self.body_id = model.body(name).id
         joint = model.joint(f"{name}_joint")
-        self._qpos = slice(int(joint.qposadr[0]), int(joint.qposadr[0]) + 7)
-        self._qvel = slice(int(joint.dofadr[0]), int(joint.dofadr[0]) + 6)
+        qpos, dof = int(joint.qposadr[0]), int(joint.dofadr[0])
+        self._qpos, self._position = slice(qpos, qpos + 7), slice(qpos, qpos + 3)
+        self._qvel = slice(dof, dof + 6)
+        self._linear_velocity, self._angular_velocity = slice(dof, dof + 3), slice(dof + 3, dof + 6)
 
     @property
     def position(self) -> np.ndarray:
-        return self.data.qpos[self._qpos][:3]
+        """Position of the body's frame (m, shape (3,)), a view of ``qpos``."""
+        return self.data.qpos[self._position]
 
     @property
     def quaternion(self) -> np.ndarray:
@@ -123,12 +126,11 @@ class FreeBody:
 
     def state(self) -> np.ndarray:
         """Position, quaternion, world linear velocity and world angular velocity (13 values)."""
-        state = np.empty(OBJECT_STATE_SIZE)
-        state[:7] = self.data.qpos[self._qpos]
+        data = self.data
+        # A free joint's angular velocity is expressed in the body frame; report it in the world frame.
+        angular = data.xmat[self.body_id].reshape(3, 3) @ data.qvel[self._angular_velocity]
+        # One concatenate, not four writes into an empty array: each NumPy call costs 2-4 us in a step.
+        state = np.concatenate((data.qpos[self._qpos], data.qvel[self._linear_velocity], angular))
         if state[3] < 0:  # canonical_quaternion's w >= 0, written in place (a step's hot path)
             state[3:7] = -state[3:7]
-        qvel = self.data.qvel[self._qvel]
-        state[7:10] = qvel[:3]
-        # A free joint's angular velocity is expressed in the body frame; report it in the world frame.
-        state[10:] = self.data.xmat[self.body_id].reshape(3, 3) @ qvel[3:]
         return state
