@@ -6,9 +6,10 @@
    second, side by side with the ``sbx / sb3`` ratio. Each backend trains once per ``--matmul-dtypes`` entry
    (``float32``, and ``bfloat16``: :mod:`baselines.mixed_precision`, rows ``sb3+bfloat16`` and
    ``sbx+bfloat16``), with each backend's bfloat16 / float32 ratio. ``--threads`` limits torch and XLA alike
-   (``baselines.training.limit_jax_threads``). Beside each rate: the FLOPs of one gradient step
-   (:func:`gradient_step_flops`) and the share of the compute limit reached, the limit being the measured
-   float32 matrix-product peak of the same threads divided by those FLOPs.
+   (``baselines.training.limit_jax_threads``); ``--malloc`` sets the heap as ``ppb train --malloc`` does
+   (:mod:`baselines.allocator`; a list compares settings side by side). Beside each rate: the FLOPs of one
+   gradient step (:func:`gradient_step_flops`) and the share of the compute limit reached, the limit being the
+   measured float32 matrix-product peak of the same threads divided by those FLOPs.
 2. Sampling: fill one HER buffer with random-policy transitions of ``--env``, share its storage with a buffer
    of each strategy of ``--strategies``, and time ``buffer.sample(batch)`` and goal selection alone
    (``_sample_goals``) in interleaved blocks; report medians and the ratios to the first strategy (``future``).
@@ -38,6 +39,7 @@ import numpy as np
 import torch as th
 from sb3_contrib import TQC
 
+from baselines.allocator import MALLOC_CHOICES, apply_malloc
 from baselines.envs import make_goal_vec_env, task_spec
 from baselines.mixed_precision import use_matmul_dtype
 from baselines.presets import get_preset
@@ -225,15 +227,25 @@ def main() -> None:
         help="torch and XLA CPU threads, or a comma-separated list (e.g. 1,2: each count in its own process, "
         "since XLA's threads are fixed when it starts, then a side-by-side table); default 1",
     )
+    parser.add_argument(
+        "--malloc",
+        default="reuse",
+        help="heap setting of ppb train --malloc (reuse, default), or a comma-separated list (each in its own "
+        "process, then a side-by-side table); default reuse, what ppb train uses",
+    )
     parser.add_argument("--skip-training", action="store_true", help="measure sampling only")
     parser.add_argument("--skip-sampling", action="store_true", help="measure training only")
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
     counts = [int(count) for count in args.threads.split(",")]
-    if len(counts) > 1:
-        _compare_thread_counts(counts, args.json)
+    mallocs = args.malloc.split(",")
+    if unknown := sorted(set(mallocs) - set(MALLOC_CHOICES)):
+        parser.error(f"--malloc: unknown {', '.join(unknown)} (choices: {', '.join(MALLOC_CHOICES)})")
+    if len(counts) > 1 or len(mallocs) > 1:
+        _compare_processes([(count, malloc) for count in counts for malloc in mallocs], args.json)
         return
     args.threads = counts[0]
+    apply_malloc(mallocs[0])  # before the models' buffers are allocated
     th.set_num_threads(args.threads)
     limit_jax_threads(args.threads)  # before jax's backend starts
     backends = args.backends.split(",")
@@ -305,32 +317,31 @@ def main() -> None:
             json.dump(report, file, indent=2)
 
 
-def _compare_thread_counts(counts: list[int], json_path: str | None) -> None:
-    """Run this benchmark once per thread count (training only), then print the rates side by side."""
+def _compare_processes(settings: list[tuple[int, str]], json_path: str | None) -> None:
+    """Run this benchmark once per (thread count, heap setting) in a process of its own (training only; XLA's
+    threads are fixed when it starts), then print the rates side by side."""
     reports = {}
-    for count in counts:
+    for count, malloc in settings:
         with tempfile.TemporaryDirectory() as directory:
             path = Path(directory) / "report.json"
             argv = [a for a in _without_option(sys.argv[1:], "--threads") if a != "--skip-training"]
-            argv = _without_option(argv, "--json")
-            subprocess.run(
-                [sys.executable, __file__, *argv, "--threads", str(count), "--skip-sampling", "--json", str(path)],
-                check=True,
-            )
-            reports[count] = json.loads(path.read_text())
-    print("\nenv steps/s while training, side by side (ratios to the first thread count):")
-    first = reports[counts[0]]["training"]
+            argv = _without_option(_without_option(argv, "--json"), "--malloc")
+            command = [sys.executable, __file__, *argv, "--threads", str(count), "--malloc", malloc]
+            subprocess.run([*command, "--skip-sampling", "--json", str(path)], check=True)
+            reports[count, malloc] = json.loads(path.read_text())
+    print("\nenv steps/s while training, side by side (ratios to the first setting):")
+    first = reports[settings[0]]["training"]
     for preset, backends in first.items():
         for backend in (name for name in backends if not name.endswith(("_over_sb3", "_over_float32"))):
-            rates = [reports[count]["training"][preset][backend]["train_steps_per_s"] for count in counts]
+            rates = [reports[setting]["training"][preset][backend]["train_steps_per_s"] for setting in settings]
             cells = ", ".join(
-                f"{count} thread(s) {rate:.1f} ({rate / rates[0]:.2f}x)"
-                for count, rate in zip(counts, rates, strict=True)
+                f"{count} thread(s) malloc {malloc} {rate:.1f} ({rate / rates[0]:.2f}x)"
+                for (count, malloc), rate in zip(settings, rates, strict=True)
             )
             print(f"  {preset:>8} {backend}: {cells}")
     if json_path:
         with open(json_path, "w", encoding="utf-8") as file:
-            json.dump({str(count): report for count, report in reports.items()}, file, indent=2)
+            json.dump({f"{count} {malloc}": report for (count, malloc), report in reports.items()}, file, indent=2)
 
 
 def _without_option(argv: list[str], option: str) -> list[str]:

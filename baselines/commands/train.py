@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from baselines.allocator import MALLOC_CHOICES, apply_malloc
 from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
 from baselines.run_settings import (
@@ -125,6 +126,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="CPU threads of torch, or of XLA with --backend sbx (default 1: trainings sharing a few cores slow "
         "down badly with more)",
     )
+    parser.add_argument(
+        "--malloc",
+        choices=MALLOC_CHOICES,
+        default="reuse",
+        help="reuse (default): keep freed heap memory mapped between gradient steps (glibc; sbx's steps ran "
+        "1.4x faster, same results: baselines/allocator.py); default: glibc's own behaviour",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -206,6 +214,7 @@ def _train(args: argparse.Namespace) -> int:
 
     from baselines import training
 
+    apply_malloc(args.malloc)  # before the model's buffers are allocated
     torch.set_num_threads(args.torch_threads)
     if backend == "sbx":  # before jax's backend starts (at its first computation)
         training.limit_jax_threads(args.torch_threads)
