@@ -2,10 +2,11 @@
 
 XLA's CPU runtime (the sbx backend) allocates the temporaries of each jitted gradient step in large buffers
 above the largest threshold (32 MB) below which glibc's ``malloc`` keeps freed memory for reuse (raising the
-threshold to those 32 MB did not help, measured), and glibc maps them fresh with ``mmap`` at every step and unmaps them
-on free, so the kernel faults every page in again. Measured in a running PandaPush-v0 ``push_cpu`` sbx training
-on one thread: 13,000 page faults per gradient step, about one ``mmap`` and one ``munmap`` each, and a quarter
-of the process's CPU time in the kernel (``perf record -e page-faults``: inside XLA's compiled code).
+threshold to those 32 MB did not help, measured), and glibc maps them fresh with ``mmap`` at every step and
+unmaps them on free, so the kernel faults every page in again. Measured in a running PandaPush-v0
+``push_cpu`` sbx training on one thread: 13,000 page faults per gradient step, about one ``mmap`` and one
+``munmap`` each, and a quarter of the process's CPU time in the kernel (``perf record -e page-faults``:
+inside XLA's compiled code).
 
 :func:`reuse_freed_memory` sets ``mallopt(M_MMAP_MAX, 0)`` (every allocation from the heap) and the largest
 ``M_TRIM_THRESHOLD`` (freed memory is not handed back to the kernel), so the buffer's pages stay mapped from
