@@ -41,6 +41,7 @@ from baselines.run_settings import (
     MATMUL_DTYPES,
     NETWORK_INITS,
     SETTINGS,
+    new_run_settings,
     recorded_settings,
 )
 from panda_precision_bench.arguments import positive_float, positive_int
@@ -50,11 +51,30 @@ __all__ = ["HELP", "Grid", "Run", "add_arguments", "load_grid", "main", "parse_s
 
 HELP = "train a grid of runs (envs x strategies x thresholds x seeds), resumable, local or Ray"
 
-#: Env steps per second of one training on one CPU thread, per preset (after ``learning_starts``), on the
-#: 2-core development machine. ``small``: ``benchmarks/train_throughput.py --presets small --steps 500
-#: --threads 1`` on PandaPush-v0, with other engineers' jobs on the machine. ``paper``: 2 steps/s single-threaded,
-#: as measured by others on the same machine (batch 2048 and 3 x 512 networks: the gradient step dominates).
-THROUGHPUT = {"small": 28.9, "paper": 2.0}
+#: Env steps per second of one training on one quiet CPU thread (after ``learning_starts``), per preset, backend
+#: and matrix-product precision, with ``ppb train``'s heap setting: the compute table of baselines/README.md
+#: (``benchmarks/train_throughput.py --presets small,push_cpu,paper --threads 1`` on PandaPush-v0, the 2-core
+#: development machine with nothing else running). Trainings sharing a machine each run slower.
+THROUGHPUT = {
+    "small": {
+        ("sb3", "float32"): 46.6,
+        ("sb3", "bfloat16"): 46.8,
+        ("sbx", "float32"): 99.9,
+        ("sbx", "bfloat16"): 126.7,
+    },
+    "push_cpu": {
+        ("sb3", "float32"): 13.0,
+        ("sb3", "bfloat16"): 14.9,
+        ("sbx", "float32"): 28.8,
+        ("sbx", "bfloat16"): 51.4,
+    },
+    "paper": {
+        ("sb3", "float32"): 2.5,
+        ("sb3", "bfloat16"): 4.5,
+        ("sbx", "float32"): 3.3,
+        ("sbx", "bfloat16"): 6.8,
+    },
+}
 
 #: Seconds between two looks at the running trainings.
 POLL_S = 1.0
@@ -363,24 +383,26 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 86400:.1f} days"
 
 
-def print_plan(runs: Sequence[Run], grid: Grid, jobs: int) -> None:
+def print_plan(runs: Sequence[Run], grid: Grid, jobs: int, settings: dict[str, Any]) -> None:
     """The ``--dry-run`` output: one line per run with its state, then counts, env steps and the wall time
-    estimated from :data:`THROUGHPUT` with ``jobs`` trainings in parallel (one core each)."""
+    estimated from :data:`THROUGHPUT` for the runs' ``settings`` with ``jobs`` trainings in parallel (one core
+    each)."""
     for run in runs:
         print(f"{run.state:8} {run.name}" + (f"  ({run.problem})" if run.problem else ""))
     counts = {state: sum(run.state == state for run in runs) for state in ("new", "resume", "done", "conflict")}
     left = sum(steps_left(run) for run in runs)
     print(f"{len(runs)} runs: " + ", ".join(f"{count} {state}" for state, count in counts.items()))
     print(f"env steps: {len(runs) * grid.timesteps} in all, {left} left to train")
-    rate = THROUGHPUT.get(grid.preset)
+    backend, dtype = settings["backend"], settings["matmul_dtype"]
+    rate = THROUGHPUT.get(grid.preset, {}).get((backend, dtype))
     parallel = max(1, min(jobs, sum(steps_left(run) > 0 for run in runs)))
     if rate is None:
-        print(f"no measured throughput for preset {grid.preset!r}: no wall-time estimate")
+        print(f"no measured throughput for preset {grid.preset!r} on {backend} ({dtype}): no wall-time estimate")
     else:
         seconds = left / (rate * parallel)
         print(
-            f"estimated wall time: {_duration(seconds)} at {rate:g} env steps/s per run "
-            f"(preset {grid.preset}, one CPU thread each), {parallel} parallel jobs"
+            f"estimated wall time: {_duration(seconds)} at {rate:g} env steps/s per run (preset {grid.preset}, "
+            f"{backend}, {dtype} products, one quiet CPU thread each), {parallel} parallel jobs"
         )
 
 
@@ -696,7 +718,7 @@ def _sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     runs = plan(grid, out, train_settings(args))
     if args.dry_run:
-        print_plan(runs, grid, _parallel(args))
+        print_plan(runs, grid, _parallel(args), new_run_settings(train_settings(args)))
         return 0
     failed = {run.path: run.problem for run in runs if run.state == "conflict"}
     todo = [run for run in runs if run.state in ("new", "resume")]

@@ -122,8 +122,8 @@ def test_paper_grid_dry_run_and_overrides(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "160 runs: 160 new, 0 resume, 0 done, 0 conflict" in out
     assert "env steps: 160000000 in all, 160000000 left to train" in out
-    # 1.6e8 steps at 2 steps/s, 2 jobs: 4e7 s
-    assert "estimated wall time: 463.0 days at 2 env steps/s per run" in out
+    # 1.6e8 steps at 3.3 steps/s (paper, sbx, float32), 2 jobs: 2.42e7 s
+    assert "estimated wall time: 280.6 days at 3.3 env steps/s per run (preset paper, sbx, float32" in out
     assert "new      PandaFlip-v0/next_future/d0.05/seed9" in out
     flags = ["--seeds", "0", "--envs", "PandaPush-v0", "--timesteps", "5000", "--preset", "small"]
     assert sweep.main(["--grid", paper, "--out", str(tmp_path), "--dry-run", "--jobs", "1", *flags]) == 0
@@ -158,7 +158,7 @@ def test_dry_run_states(tmp_path, capsys):
     assert "new      PandaReach-v0/future/d0.05/seed3\n" in out
     assert "4 runs: 1 new, 1 resume, 1 done, 1 conflict" in out
     assert "env steps: 800 in all, 300 left to train" in out  # 200 of seed3 + 100 of seed1
-    assert "at 28.9 env steps/s per run (preset small, one CPU thread each), 2 parallel jobs" in out
+    assert "at 99.9 env steps/s per run (preset small, sbx, float32 products, one quiet CPU thread each), 2" in out
     assert list(tmp_path.iterdir()) == [tmp_path / "PandaReach-v0"]  # a dry run writes nothing
 
 
@@ -264,3 +264,11 @@ def test_ray_sweep_retries_a_dead_worker_from_its_checkpoint(tmp_path):
     assert config["resumes"][0]["at_timesteps"] > 0
     for seed in (0, 1):
         assert_complete(run_path(tmp_path, seed), timesteps=1000)
+
+
+def test_dry_run_estimates_with_the_rate_of_the_runs_backend_and_precision(tmp_path, capsys):
+    flags = ["--out", str(tmp_path), "--dry-run", "--jobs", "1"]
+    assert sweep.main([*TINY, *flags, "--backend", "sb3", "--matmul-dtype", "bfloat16"]) == 0
+    assert "at 46.8 env steps/s per run (preset small, sb3, bfloat16 products" in capsys.readouterr().out
+    assert sweep.main([*TINY, *flags]) == 0
+    assert f"at {sweep.THROUGHPUT['small']['sbx', 'float32']:g} env steps/s" in capsys.readouterr().out
