@@ -122,9 +122,6 @@ class PandaArm:
         self.robot, self.controller, self.layout = robot, controller, layout
         self.max_step_size, self.max_yaw_step = max_step_size, max_yaw_step
         self._finger_index, self._yaw_index = layout.finger_index, layout.yaw_index
-        # Finger before yaw, as the layout orders them.
-        self._observes_finger = layout.finger_observation_index is not None
-        self._observes_yaw = layout.yaw_observation_index is not None
 
     @property
     def action_size(self) -> int:
@@ -169,10 +166,10 @@ class PandaArm:
         Views of the simulation state, valid until the next physics step."""
         robot = self.robot
         parts: list[np.ndarray | list[float]] = [robot.tcp_position, robot.tcp_linear_velocity]
-        scalars = []
-        if self._observes_finger:
+        scalars = []  # the layout observes the fingers and the yaw where it acts on them, fingers first
+        if self._finger_index is not None:
             scalars.append(robot.finger_opening)
-        if self._observes_yaw:
+        if self._yaw_index is not None:
             scalars.append(robot.tcp_yaw)
         if scalars:
             parts.append(scalars)
