@@ -50,14 +50,13 @@ def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "succe
     """One panel per (env, thresholds); in each, one line per (strategy, preset, backend with its run
     settings that are not a new run's defaults): the mean ``metric`` over the runs' seeds against env steps,
     with a band of one (population) standard deviation."""
-    from baselines.run_settings import settings_label
-    from baselines.training import run_settings
+    from baselines.run_settings import recorded_settings, settings_label
 
     panels: dict[tuple, dict[tuple, list[RunDir]]] = defaultdict(lambda: defaultdict(list))
     for run in runs:
         config = run.read_config()
         panel = (config.env_id, config.distance_threshold, config.rotation_threshold)
-        backend = settings_label(run_settings(run))
+        backend = settings_label(recorded_settings(run.read_config_json()))
         panels[panel][(config.strategy, config.preset, backend)].append(run)
     figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), squeeze=False)
     for axis, ((env_id, distance, rotation), groups) in zip(axes[0], sorted(panels.items()), strict=True):

@@ -65,7 +65,6 @@ __all__ = [
     "algorithm_class",
     "limit_jax_threads",
     "resume",
-    "run_settings",
     "start",
 ]
 
@@ -108,12 +107,6 @@ def algorithm_class(backend: str) -> type:
             raise UserError('the sbx backend needs Stable Baselines Jax: pip install "sbx-rl>=0.28"') from None
         return SbxTQC
     raise UserError(f"unknown backend {backend!r}; known backends: {', '.join(BACKENDS)}")
-
-
-def run_settings(run: RunDir) -> dict[str, str]:
-    """The settings (backend, matmul dtype, network initialisation) the run in ``run`` was trained with,
-    those it does not record read as :func:`~baselines.run_settings.recorded_settings` says."""
-    return recorded_settings(run.read_config_json())
 
 
 def limit_jax_threads(threads: int) -> dict[str, str]:
@@ -360,7 +353,7 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
         raise UserError(f"{run.path} has no checkpoint to resume from")
     state, rng = run.read_checkpoint(checkpoint)
     model_file, buffer_file = checkpoint / "model.zip", checkpoint / "replay_buffer.pkl"
-    settings = run_settings(run)
+    settings = recorded_settings(run.read_config_json())
     backend = settings["backend"]
     algorithm = algorithm_class(backend)
     model = _load_file(
@@ -402,7 +395,7 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         raise UserError(str(error)) from None
     if run.latest_checkpoint() is None:  # killed before its first checkpoint: nothing to keep, start again
         _say(f"{run.path} has no checkpoint yet (stopped before its first one): starting the run again")
-        settings = run_settings(run)
+        settings = recorded_settings(run.read_config_json())
         shutil.rmtree(run.path)
         start(config, run, device, progress, settings)
         return config

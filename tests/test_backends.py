@@ -17,6 +17,7 @@ import pytest
 from baselines import leaderboard, sweep, training
 from baselines.commands import evaluate, train
 from baselines.presets import SMALL
+from baselines.run_settings import recorded_settings
 from baselines.rundir import RunDir
 from baselines.strategies import get_strategy
 
@@ -44,7 +45,11 @@ def test_presets_map_to_each_backend_and_refuse_what_sbx_cannot_express() -> Non
 def test_a_run_without_a_recorded_backend_is_an_sb3_run(tmp_path: Path) -> None:
     run = RunDir(tmp_path)
     run.config_file.write_text(json.dumps({"env_id": "PandaReach-v0"}))
-    assert training.run_settings(run) == {"backend": "sb3", "matmul_dtype": "float32", "network_init": "torch"}
+    assert recorded_settings(run.read_config_json()) == {
+        "backend": "sb3",
+        "matmul_dtype": "float32",
+        "network_init": "torch",
+    }
 
 
 def test_sweep_passes_the_backend_to_train(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -71,9 +71,10 @@ def _policy_file(run_dir: RunDir) -> Path:
 def _evaluate(args: argparse.Namespace) -> int:
     from baselines.evaluation import EVAL_SEED_OFFSET, HELD_OUT_SEED_OFFSET, precision_curve
     from baselines.plotting import plot_precision_curve
+    from baselines.run_settings import recorded_settings
     from baselines.rundir import RunDir, atomic_write_json, atomic_write_text
     from baselines.strategies import load_plugins
-    from baselines.training import load_policy, run_settings
+    from baselines.training import load_policy
 
     run_dir = RunDir(args.run_dir)
     config = run_dir.read_config()
@@ -82,7 +83,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise UserError(str(error)) from None
     policy = _policy_file(run_dir)
-    model = load_policy(policy, args.device, run_settings(run_dir)["backend"])
+    model = load_policy(policy, args.device, recorded_settings(run_dir.read_config_json())["backend"])
     rotation = config.rotation_threshold if args.rotation_threshold is None else args.rotation_threshold
     seed = config.seed + HELD_OUT_SEED_OFFSET if args.seed is None else args.seed
     training_seed = config.seed + EVAL_SEED_OFFSET
