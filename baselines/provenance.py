@@ -17,6 +17,9 @@ _PACKAGES = (
     "torch",
     "gymnasium",
     "mujoco",
+    # the end-effector controller's IK and its QP solver
+    "mink",
+    "daqp",
     "numpy",
     # the sbx backend ("not installed" where it is not)
     "sbx-rl",

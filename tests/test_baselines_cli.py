@@ -31,7 +31,8 @@ def test_a_run_directory_names_its_configuration_everywhere(short_run: RunDir) -
     assert config["distance_threshold"] == 0.05 and config["rotation_threshold"] is None  # the task's defaults
     assert config["preset_values"]["net_arch"] == [256, 256]
     assert config["strategy_class"] == "baselines.strategies.FutureHerReplayBuffer"
-    assert {"stable-baselines3", "sb3-contrib", "torch", "gymnasium", "mujoco"} <= config["versions"].keys()
+    recorded = {"stable-baselines3", "sb3-contrib", "torch", "gymnasium", "mujoco", "mink", "daqp"}
+    assert recorded <= config["versions"].keys()
     header, *lines = short_run.metrics_csv.read_text().splitlines()
     assert header.startswith("env_id,strategy,preset,distance_threshold,rotation_threshold,seed,timesteps")
     assert [line.split(",")[:3] for line in lines] == [["PandaReach-v0", "future", "small"]] * 3

@@ -103,23 +103,30 @@ def test_a_cube_left_on_the_slope_slides_down():
     assert reward == -1.0
 
 
-@pytest.mark.parametrize("seed", [0, 2])
-def test_a_cube_pressed_by_the_hand_stays_on_the_slope(seed):
-    # The oracle pushes the cube up to its goal and presses it there: the cube then stays put. (The episode
-    # is lengthened so that the hold can be watched for 1 s after a late arrival: seed 2 arrives at step 95.
-    # Seeds where the oracle arrives; it reaches 5 mm in about 60% of episodes, benchmarks/oracle_success.py.)
+def test_a_cube_pressed_by_the_hand_stays_on_the_slope():
+    # The oracle pushes the cube up to its goal and presses it there: the cube then stays put. Checked on the
+    # first two of seeds 0-9 where the oracle arrives within 100 steps (it reaches 5 mm in about 60% of
+    # episodes, benchmarks/oracle_success.py; which ones changes with MuJoCo's rounding, 4.0.1 to 4.1.0), each
+    # held for 1 s after the arrival (the episode is lengthened so that a late arrival can be watched).
     env = gym.make("PandaPushAndBalance-v0", precision="ultra", max_episode_steps=150)
-    policy = scripted_policy(env)
-    observation, _ = env.reset(seed=seed)
-    for _ in range(100):
-        observation, _, _, _, info = env.step(policy(observation))
-        if info["is_success"]:
+    held = []
+    for seed in range(10):
+        policy = scripted_policy(env)
+        observation, _ = env.reset(seed=seed)
+        for _ in range(100):
+            observation, _, _, _, info = env.step(policy(observation))
+            if info["is_success"]:
+                break
+        if not info["is_success"]:
+            continue
+        for _ in range(25):  # 1 s, within 5 mm of the goal at every step
+            observation, reward, _, _, info = env.step(policy(observation))
+            assert info["is_success"] and reward == 0.0, f"seed {seed}: the cube left the goal"
+        assert np.linalg.norm(env.unwrapped.task.cube.state()[7:10]) < 0.005, f"seed {seed}: the cube slides"
+        held.append(seed)
+        if len(held) == 2:
             break
-    assert info["is_success"], f"seed {seed}: the oracle did not reach the goal"
-    for _ in range(25):  # 1 s, within 5 mm of the goal at every step
-        observation, reward, _, _, info = env.step(policy(observation))
-        assert info["is_success"] and reward == 0.0
-    assert np.linalg.norm(env.unwrapped.task.cube.state()[7:10]) < 0.005  # at rest, held: not sliding
+    assert len(held) == 2, f"the oracle reached the goal within 100 steps on seeds {held} of 0-9 only"
 
 
 @pytest.mark.parametrize("env_id", PUSH_FAMILY)
@@ -204,22 +211,26 @@ def test_push_oracles_push_with_closed_pads_at_zero_yaw_whatever_the_settings(en
 
 
 @pytest.mark.parametrize(
-    "env_id, precision, seeds",
+    "env_id, precision, needed, seeds",
     [
-        ("PandaSlide-v0", "precise", range(3)),
-        ("PandaPushAndBalance-v0", "precise", [0, 2]),
-        ("PandaPushAndRotate-v0", "standard", [0, 2]),
-        ("PandaFlip-v0", "standard", [1, 2]),
+        ("PandaSlide-v0", "precise", 3, range(4)),
+        ("PandaPushAndBalance-v0", "precise", 2, range(10)),
+        ("PandaPushAndRotate-v0", "standard", 2, range(3)),
+        ("PandaFlip-v0", "standard", 2, range(3)),
     ],
 )
-def test_oracle_solves_seeded_episodes(env_id, precision, seeds):
-    # Seeded examples that the oracle solves; its rates over 100 seeds are benchmarks/oracle_success.py's table
-    # in the README (PushAndBalance at 1 cm about 60%, so only some seeds qualify).
+def test_oracle_solves_seeded_episodes(env_id, precision, needed, seeds):
+    # The oracle solves `needed` of the first seeded episodes; its rates over 100 seeds are
+    # benchmarks/oracle_success.py's table in the README (PushAndBalance at 1 cm about 60%, the others above
+    # 95%). A count, not chosen seeds: which episodes succeed changes with MuJoCo's rounding (4.0.1 to 4.1.0).
     env = gym.make(env_id, precision=precision)
     policy = scripted_policy(env)
+    outcomes = {}
     for seed in seeds:
-        outcome = run_episode(env, policy, seed=seed)
-        assert outcome["success_final"], f"seed {seed}: {outcome}"
+        outcomes[seed] = run_episode(env, policy, seed=seed)
+        if sum(outcome["success_final"] for outcome in outcomes.values()) == needed:
+            return
+    pytest.fail(f"solved fewer than {needed} of seeds {list(seeds)}: {outcomes}")
 
 
 def test_flip_oracle_tips_the_cube_over_an_edge():
