@@ -187,6 +187,15 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
         assert message in capsys.readouterr().err
 
 
+COMMITTED_SPECS = sorted((Path(__file__).resolve().parents[1] / "leaderboard" / "specs").glob("*.json"))
+
+
+@pytest.mark.parametrize("path", COMMITTED_SPECS, ids=[path.stem for path in COMMITTED_SPECS])
+def test_every_committed_spec_is_valid(path: Path) -> None:
+    name, spec = leaderboard.load_spec(path.parents[1], path.stem)
+    assert name == path.stem and spec["seeds"]
+
+
 def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
