@@ -109,10 +109,11 @@ def test_a_cube_pressed_by_the_hand_stays_on_the_slope():
     # episodes, benchmarks/oracle_success.py; which ones changes with MuJoCo's rounding, 4.0.1 to 4.1.0), each
     # held for 1 s after the arrival (the episode is lengthened so that a late arrival can be watched).
     env = gym.make("PandaPushAndBalance-v0", precision="ultra", max_episode_steps=150)
+    policy = scripted_policy(env)
     held = []
     for seed in range(10):
-        policy = scripted_policy(env)
         observation, _ = env.reset(seed=seed)
+        policy.reset()
         for _ in range(100):
             observation, _, _, _, info = env.step(policy(observation))
             if info["is_success"]:
@@ -213,16 +214,17 @@ def test_push_oracles_push_with_closed_pads_at_zero_yaw_whatever_the_settings(en
 @pytest.mark.parametrize(
     "env_id, precision, needed, seeds",
     [
-        ("PandaSlide-v0", "precise", 3, range(4)),
+        ("PandaSlide-v0", "precise", 3, range(3)),
         ("PandaPushAndBalance-v0", "precise", 2, range(10)),
-        ("PandaPushAndRotate-v0", "standard", 2, range(3)),
-        ("PandaFlip-v0", "standard", 2, range(3)),
+        ("PandaPushAndRotate-v0", "standard", 3, range(3)),
+        ("PandaFlip-v0", "standard", 3, range(3)),
     ],
 )
 def test_oracle_solves_seeded_episodes(env_id, precision, needed, seeds):
-    # The oracle solves `needed` of the first seeded episodes; its rates over 100 seeds are
-    # benchmarks/oracle_success.py's table in the README (PushAndBalance at 1 cm about 60%, the others above
-    # 95%). A count, not chosen seeds: which episodes succeed changes with MuJoCo's rounding (4.0.1 to 4.1.0).
+    # The oracle solves `needed` of the first seeded episodes (every one, for the tasks it solves above 95%);
+    # its rates over 100 seeds are benchmarks/oracle_success.py's table in the README (PushAndBalance at 1 cm
+    # about 60%). A count, not chosen seeds: which episodes succeed changes with MuJoCo's rounding (4.0.1 to
+    # 4.1.0 moved PushAndBalance's).
     env = gym.make(env_id, precision=precision)
     policy = scripted_policy(env)
     outcomes = {}
