@@ -15,7 +15,9 @@ A seed file (``"schema": 1``) holds:
     ``dynamics_fingerprint`` and ``max_episode_steps`` of the env, the run settings ``backend``,
     ``matmul_dtype`` and ``network_init`` (:mod:`baselines.run_settings`; evidence written before one was
     recorded lacks it and reads the value of its time), ``commit``, ``versions``, ``hardware``, ``device``,
-    ``preset_values``, ``strategy_class``, ``created`` and ``wall_time_s``;
+    ``preset_values``, ``strategy_class``, ``created`` and ``wall_time_s``; and ``resumes``, one object per
+    resume of the run: ``at_timesteps``, ``time`` and (for runs resumed since it was recorded) the ``commit``,
+    ``versions``, ``hardware`` and ``device`` it continued on (evidence written before lacks ``resumes``);
 ``evaluations``
     every evaluation of training: ``timesteps``, ``success_rate``, ``final_success_rate``, ``mean_return``,
     ``episodes``, ``eval_seed``, ``wall_time_s`` and ``outcomes``, one ``[env_seed, index, success,
@@ -45,6 +47,7 @@ from panda_precision_bench.precision import positive_number_problem
 __all__ = [
     "SCHEMA",
     "Entry",
+    "run_commits",
     "check_evidence",
     "entry_key",
     "entry_name",
@@ -71,6 +74,15 @@ _PROVENANCE_FIELDS = {
     "created": str,
     "wall_time_s": (int, float),
 }
+#: Fields of one resume: the first two always, the others in runs resumed since they were recorded.
+_RESUME_FIELDS = {
+    "at_timesteps": int,
+    "time": str,
+    "commit": str,
+    "versions": dict,
+    "hardware": dict,
+    "device": str,
+}
 _EVALUATION_FIELDS = {
     "timesteps": int,
     "success_rate": (int, float),
@@ -96,6 +108,8 @@ def evidence_from_run(run: RunDir) -> dict[str, Any]:
     provenance = {name: config_json[name] for name in _PROVENANCE_FIELDS if name != "wall_time_s"}
     provenance.update(recorded_settings(config_json))
     provenance["wall_time_s"] = rows[-1]["wall_time_s"] if rows else 0.0
+    resumes = config_json.get("resumes", [])
+    provenance["resumes"] = [{name: r[name] for name in _RESUME_FIELDS if name in r} for r in resumes]
     return {
         "schema": SCHEMA,
         "config": config.to_json(),
@@ -229,6 +243,29 @@ def _check_evaluation(
             problems.append(f"{where}.{name}: {evaluation[name]} is not in [0, 1]")
 
 
+def _check_resumes(resumes: Any, where: str, config: RunConfig | None, problems: list[str]) -> None:
+    if not isinstance(resumes, list):
+        problems.append(f"{where}: expected a list, got {resumes!r}")
+        return
+    steps: list[int] = []
+    for index, resume in enumerate(resumes):
+        if not isinstance(resume, dict):
+            problems.append(f"{where}[{index}]: not an object")
+            continue
+        for name, kind in _RESUME_FIELDS.items():
+            required = name in ("at_timesteps", "time")
+            if (required or name in resume) and not _is(resume.get(name), kind):
+                problems.append(f"{where}[{index}].{name}: expected {_type_name(kind)}, got {resume.get(name)!r}")
+        if _is(resume.get("at_timesteps"), int):
+            steps.append(resume["at_timesteps"])
+    # A run killed twice before its next checkpoint resumes twice from the same step: never earlier, never past
+    # the budget.
+    if any(b < a for a, b in zip(steps, steps[1:], strict=False)) or any(step < 0 for step in steps):
+        problems.append(f"{where}: at_timesteps must not decrease or be negative, got {steps}")
+    if config is not None and any(step > config.timesteps for step in steps):
+        problems.append(f"{where}: at_timesteps {steps} past the budget {config.timesteps}")
+
+
 def check_evidence(doc: Any, where: str) -> list[str]:
     """Everything wrong with the seed file ``doc`` (empty if it is valid), each problem naming ``where`` and
     the field."""
@@ -252,6 +289,7 @@ def check_evidence(doc: Any, where: str) -> list[str]:
     max_steps = provenance.get("max_episode_steps") if _is(provenance.get("max_episode_steps"), int) else None
     if max_steps is not None and max_steps <= 0:
         problems.append(f"{where}: provenance.max_episode_steps: must be positive")
+    _check_resumes(provenance.get("resumes", []), f"{where}: provenance.resumes", config, problems)
     evaluations = doc.get("evaluations")
     if config is None:
         return problems
@@ -269,6 +307,13 @@ def check_evidence(doc: Any, where: str) -> list[str]:
                 f"{config.timesteps}: the run is not complete"
             )
     return problems
+
+
+def run_commits(provenance: dict[str, Any]) -> list[str]:
+    """The commits a seed trained on: the one it started on, then each resume's (where recorded), in order,
+    without repeats."""
+    resumed_on = [resume["commit"] for resume in provenance.get("resumes", []) if "commit" in resume]
+    return list(dict.fromkeys([provenance["commit"], *resumed_on]))
 
 
 def entry_key(doc: dict[str, Any]) -> dict[str, Any]:

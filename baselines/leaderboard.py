@@ -45,6 +45,7 @@ from baselines.evidence import (
     entry_key,
     evidence_from_run,
     read_entries,
+    run_commits,
     write_entry,
 )
 from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
@@ -147,7 +148,7 @@ def entry_row(entry: Entry) -> dict[str, Any]:
     final_steps = np.array([doc["evaluations"][-1]["final_success_rate"] for doc in docs])
     mean_curve, _ = mean_std_curve(curves)
     max_iqm, lasts_iqm = iqm_interval(maxima), iqm_interval(lasts)
-    commits = sorted({doc["provenance"]["commit"] for doc in docs})
+    commits = sorted({commit for doc in docs for commit in run_commits(doc["provenance"])})
     return {
         **{name: key[name] for name in COLUMNS[: COLUMNS.index("seeds")] if name != "plugins"},
         "plugins": " ".join(key["plugins"]),
@@ -428,7 +429,7 @@ def verify(board: Path) -> tuple[list[str], list[str]]:
         if not (board / "figures" / name).exists():
             problems.append(f"{board / 'figures' / name}: missing (run `render`)")
     for entry in entries:
-        commits = {doc["provenance"]["commit"] for doc in entry.seeds}
+        commits = {commit for doc in entry.seeds for commit in run_commits(doc["provenance"])}
         if any(_is_dirty(commit) for commit in commits) and not entry.allow_dirty:
             problems.append(f"{entry.name}: dirty or unknown commit {sorted(commits)} without allow_dirty")
     today = _today_fingerprints(entries)
@@ -571,9 +572,12 @@ def validate_runs(
             problems.append(str(error))
             continue
         found = check_evidence(doc, str(run.path))
-        commit = doc["provenance"].get("commit", "unknown")
-        if _is_dirty(str(commit)) and not allow_dirty:
-            found.append(f"{run.path}: provenance.commit: {commit} is dirty or unknown (--allow-dirty to add it)")
+        if not found and not allow_dirty:
+            found += [
+                f"{run.path}: provenance.commit: {commit} is dirty or unknown (--allow-dirty to add it)"
+                for commit in run_commits(doc["provenance"])
+                if _is_dirty(commit)
+            ]
         if spec is not None and not found:
             name, values = spec
             if doc["config"]["seed"] not in values["seeds"]:

@@ -286,6 +286,18 @@ def _train_env(config: RunConfig) -> VecEnv:
     return make_goal_vec_env(config.env_id, config.n_envs, config.distance_threshold, config.rotation_threshold)
 
 
+def _software_and_machine(model: TQC, backend: str) -> dict[str, Any]:
+    """What a run records of the code, packages and machine that train it: at its start, and again at each
+    resume (a resumed run may continue on another commit, machine or thread count)."""
+    threads = {"xla_flags": os.environ.get("XLA_FLAGS"), "pjrt_nproc": os.environ.get("PJRT_NPROC")}
+    return {
+        "device": _device(model, backend),
+        "hardware": {**hardware(), **(threads if backend == "sbx" else {})},
+        "versions": package_versions(),
+        "commit": git_commit(),
+    }
+
+
 def start(
     config: RunConfig, run: RunDir, device: str, progress: bool, settings: dict[str, str] | None = None
 ) -> None:
@@ -311,7 +323,6 @@ def start(
     model = build_model(config, _train_env(config), device, str(run.tensorboard), backend)
     use_network_init(model, settings["network_init"], backend, config.seed)
     use_matmul_dtype(model, settings["matmul_dtype"], backend)
-    threads = {"xla_flags": os.environ.get("XLA_FLAGS"), "pjrt_nproc": os.environ.get("PJRT_NPROC")}
     run.write_config(
         config,
         {
@@ -320,10 +331,7 @@ def start(
             "strategy_kwargs": dict(strategy.buffer_kwargs),
             **dynamics(config.env_id),
             **settings,
-            "device": _device(model, backend),
-            "hardware": {**hardware(), **(threads if backend == "sbx" else {})},
-            "versions": package_versions(),
-            "commit": git_commit(),
+            **_software_and_machine(model, backend),
             "created": utc_now(),
         },
     )
@@ -413,7 +421,9 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     _say(f"resuming from step {model.num_timesteps} of {config.timesteps}")
     env.seed(config.seed + model.num_timesteps)  # fresh episodes, not the ones the run started with
     extra = {k: v for k, v in run.read_config_json().items() if k not in config.to_json()}
-    extra["resumes"] = [*extra.get("resumes", []), {"at_timesteps": model.num_timesteps, "time": utc_now()}]
+    backend = recorded_settings(run.read_config_json())["backend"]
+    this_resume = {"at_timesteps": model.num_timesteps, "time": utc_now(), **_software_and_machine(model, backend)}
+    extra["resumes"] = [*extra.get("resumes", []), this_resume]
     run.write_config(config, extra)
     if model.num_timesteps == config.timesteps:  # killed after the final checkpoint, or nothing left to do
         _save_atomically(model, run.final_model)

@@ -51,6 +51,11 @@ def _edit_metrics(run: RunDir, edit) -> None:
     run.metrics_json.write_text(json.dumps(metrics))
 
 
+def _resumed(run: RunDir, at_timesteps: int, **fields: str) -> None:
+    """Record in ``run`` one resume at ``at_timesteps`` with ``fields`` (a commit, say)."""
+    _edit_config(run, resumes=[{"at_timesteps": at_timesteps, "time": "2026-12-17T04:00:00+00:00", **fields}])
+
+
 def _rows(board: Path) -> list[dict[str, str]]:
     with open(board / "results.csv", newline="") as file:
         return list(csv.DictReader(file))
@@ -79,11 +84,17 @@ def test_add_writes_evidence_and_every_number_comes_from_it(trained: Path, tmp_p
     assert "| PandaReach-v0 | 0.05 m | future | small | 400 | 200 x 3 | sbx |" in (board / "README.md").read_text()
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
-    # A later seed completes the entry; another protocol is another row, never a replacement.
-    assert _add(board, str(_copy(trained, "seed2", tmp_path).path)) == 0
+    # A later seed completes the entry; another protocol is another row, never a replacement. That seed was
+    # resumed on another commit: its evidence keeps the resume, and the row names both commits.
+    later = _copy(trained, "seed2", tmp_path)
+    _resumed(later, 200, commit="fedcba987654")
+    assert _add(board, str(later.path)) == 0
     assert _add(board, str(_copy(trained, "other_protocol", tmp_path).path)) == 0
     rows = _rows(board)
     assert sorted((r["seeds"], r["eval_episodes"]) for r in rows) == [("0 1 2", "3"), ("3", "2")]
+    assert next(r for r in rows if r["seeds"] == "0 1 2")["commit"] == "0123456789ab fedcba987654"
+    seed_file = json.loads((entry_dir / "seed2.json").read_text())
+    assert [resume["commit"] for resume in seed_file["provenance"]["resumes"]] == ["fedcba987654"]
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
 
@@ -118,6 +129,12 @@ def test_add_rejects_faked_incomplete_and_out_of_range_runs(
     cases.append((backend, "provenance.backend: unknown value 'magic'"))
     dirty = _copy(trained, "seed0", tmp_path / "dirty", commit="0123456789ab-dirty")
     cases.append((dirty, "provenance.commit: 0123456789ab-dirty is dirty"))
+    resumed_dirty = _copy(trained, "seed1", tmp_path / "resumed_dirty")  # started clean, resumed on a dirty tree
+    _resumed(resumed_dirty, 200, commit="fe-dirty")
+    cases.append((resumed_dirty, "provenance.commit: fe-dirty is dirty"))
+    resumed_late = _copy(trained, "seed1", tmp_path / "resumed_late")
+    _resumed(resumed_late, 4000)
+    cases.append((resumed_late, "provenance.resumes: at_timesteps [4000] past the budget 400"))
     for run, message in cases:
         assert _add(board, str(run.path)) == 2, message
         error = capsys.readouterr().err

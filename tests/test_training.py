@@ -77,7 +77,12 @@ def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -
     assert [row["timesteps"] for row in rows] == list(range(0, 1601, 200))
     assert rows[: len(rows_before)] == [row for row in rows_before if row["timesteps"] <= killed_at]
     assert run.metrics_csv.read_text().count("\n") == len(rows) + 1
-    assert run.read_config_json()["resumes"][0]["at_timesteps"] == killed_at
+    (resumed,) = run.read_config_json()["resumes"]
+    assert resumed["at_timesteps"] == killed_at
+    # What the run continued on is recorded too: a resume may come from another commit, machine or thread count.
+    config_json = run.read_config_json()
+    assert resumed["commit"] == config_json["commit"] and resumed["versions"] == config_json["versions"]
+    assert resumed["hardware"]["cores"] == config_json["hardware"]["cores"] and resumed["device"] == "jax:cpu"
 
     assert load_policy(run.final_model, "cpu", "sbx").num_timesteps == 1600
     with open(run.latest_checkpoint() / "replay_buffer.pkl", "rb") as file:
