@@ -47,12 +47,12 @@ from panda_precision_bench.precision import positive_number_problem
 __all__ = [
     "SCHEMA",
     "Entry",
-    "run_commits",
     "check_evidence",
     "entry_key",
     "entry_name",
     "evidence_from_run",
     "read_entries",
+    "run_commits",
     "write_entry",
 ]
 

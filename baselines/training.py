@@ -407,7 +407,8 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         shutil.rmtree(run.path)
         start(config, run, device, progress, settings)
         return config
-    recorded = run.read_config_json().get("dynamics_fingerprint")
+    config_json = run.read_config_json()
+    recorded = config_json.get("dynamics_fingerprint")
     today = dynamics(config.env_id)["dynamics_fingerprint"]
     if recorded != today:
         raise UserError(
@@ -420,8 +421,8 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         raise UserError(f"the run is already at step {model.num_timesteps}, past --timesteps {config.timesteps}")
     _say(f"resuming from step {model.num_timesteps} of {config.timesteps}")
     env.seed(config.seed + model.num_timesteps)  # fresh episodes, not the ones the run started with
-    extra = {k: v for k, v in run.read_config_json().items() if k not in config.to_json()}
-    backend = recorded_settings(run.read_config_json())["backend"]
+    extra = {k: v for k, v in config_json.items() if k not in config.to_json()}
+    backend = recorded_settings(config_json)["backend"]
     this_resume = {"at_timesteps": model.num_timesteps, "time": utc_now(), **_software_and_machine(model, backend)}
     extra["resumes"] = [*extra.get("resumes", []), this_resume]
     run.write_config(config, extra)
