@@ -136,6 +136,20 @@ def _is_dirty(commit: str) -> bool:
     return commit == "unknown" or commit.endswith("-dirty")
 
 
+def _dirty_commits(provenance: dict[str, Any]) -> list[tuple[str, str]]:
+    """(field, commit) for each dirty or unknown commit a seed trained on, the field being where the evidence
+    records it. Reads malformed provenance without failing: :func:`check_evidence` reports that itself."""
+    recorded = [("provenance.commit", provenance.get("commit", "unknown"))]
+    resumes = provenance.get("resumes", [])
+    if isinstance(resumes, list):
+        recorded += [
+            (f"provenance.resumes[{index}].commit", resume["commit"])
+            for index, resume in enumerate(resumes)
+            if isinstance(resume, dict) and "commit" in resume
+        ]
+    return [(field, str(commit)) for field, commit in recorded if _is_dirty(str(commit))]
+
+
 def entry_row(entry: Entry) -> dict[str, Any]:
     """The ``results.csv`` row of ``entry``: the paper's mean ± std (population) over seeds, rliable's IQM
     with its 95% interval, the final-step success, sample efficiency and provenance."""
@@ -380,7 +394,7 @@ def _outputs(board: Path) -> _Outputs:
 
 
 def _plot_figures(board: Path, entries: Sequence[Entry], scores: dict) -> None:
-    from baselines.plotting import plot_curve_panel
+    from baselines.plotting import plot_curve_panel, seeds_label
     from baselines.statistics import plot_performance_profiles
 
     figures = board / "figures"
@@ -388,7 +402,7 @@ def _plot_figures(board: Path, entries: Sequence[Entry], scores: dict) -> None:
         stale.unlink()
     for group in _groups(entries).values():
         lines = {
-            f"{strategy} ({len(entry.seeds)} seeds)": [_curve(doc, "success_rate") for doc in entry.seeds]
+            f"{strategy} ({seeds_label(len(entry.seeds))})": [_curve(doc, "success_rate") for doc in entry.seeds]
             for strategy, entry in sorted(group.items())
         }
         key = next(iter(group.values())).key
@@ -572,11 +586,10 @@ def validate_runs(
             problems.append(str(error))
             continue
         found = check_evidence(doc, str(run.path))
-        if not found and not allow_dirty:
+        if not allow_dirty:
             found += [
-                f"{run.path}: provenance.commit: {commit} is dirty or unknown (--allow-dirty to add it)"
-                for commit in run_commits(doc["provenance"])
-                if _is_dirty(commit)
+                f"{run.path}: {field}: {commit} is dirty or unknown (--allow-dirty to add it)"
+                for field, commit in _dirty_commits(doc["provenance"])
             ]
         if spec is not None and not found:
             name, values = spec

@@ -16,7 +16,12 @@ from baselines.evaluation import EvalResult  # noqa: E402
 from baselines.metrics import LearningCurve, mean_std_curve  # noqa: E402
 from baselines.rundir import RunDir  # noqa: E402
 
-__all__ = ["plot_curve_panel", "plot_learning_curves", "plot_precision_curve"]
+__all__ = ["plot_curve_panel", "plot_learning_curves", "plot_precision_curve", "seeds_label"]
+
+
+def seeds_label(count: int) -> str:
+    """ "1 seed", "3 seeds": the legend's count of the curves a line averages."""
+    return f"{count} seed" if count == 1 else f"{count} seeds"
 
 
 def _thresholds(distance: float, rotation: float | None) -> str:
@@ -61,7 +66,7 @@ def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "succe
     figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), squeeze=False)
     for axis, ((env_id, distance, rotation), groups) in zip(axes[0], sorted(panels.items()), strict=True):
         lines = {
-            f"{strategy} [{preset}, {backend}] ({len(members)} seeds)": [
+            f"{strategy} [{preset}, {backend}] ({seeds_label(len(members))})": [
                 run.learning_curve(metric) for run in members
             ]
             for (strategy, preset, backend), members in sorted(groups.items())

@@ -131,7 +131,11 @@ def test_add_rejects_faked_incomplete_and_out_of_range_runs(
     cases.append((dirty, "provenance.commit: 0123456789ab-dirty is dirty"))
     resumed_dirty = _copy(trained, "seed1", tmp_path / "resumed_dirty")  # started clean, resumed on a dirty tree
     _resumed(resumed_dirty, 200, commit="fe-dirty")
-    cases.append((resumed_dirty, "provenance.commit: fe-dirty is dirty"))
+    cases.append((resumed_dirty, "provenance.resumes[0].commit: fe-dirty is dirty"))
+    dirty_and_short = _copy(trained, "seed2", tmp_path / "dirty_and_short", commit="0123456789ab-dirty")
+    _edit_config(dirty_and_short, timesteps=-1000)  # each fault is reported, the dirty commit too
+    cases.append((dirty_and_short, "provenance.commit: 0123456789ab-dirty is dirty"))
+    cases.append((dirty_and_short, "config.timesteps: must be positive"))
     resumed_late = _copy(trained, "seed1", tmp_path / "resumed_late")
     _resumed(resumed_late, 4000)
     cases.append((resumed_late, "provenance.resumes: at_timesteps [4000] past the budget 400"))
@@ -388,3 +392,9 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     (board / "specs" / "reach_final.json").write_text(json.dumps({**spec, "eval_episodes": 3}))
     assert leaderboard.main(argv) == 2  # a run of another protocol is never reused
     assert "eval_episodes 2 (spec: 3)" in capsys.readouterr().err
+
+
+def test_the_figures_legend_counts_one_seed_in_the_singular() -> None:
+    from baselines.plotting import seeds_label
+
+    assert [seeds_label(count) for count in (1, 2, 10)] == ["1 seed", "2 seeds", "10 seeds"]
