@@ -713,11 +713,23 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     return "done" if run.metrics_json.exists() and run.read_metrics()["complete"] else "resume"
 
 
+def _held(entries: Sequence[Entry], run: RunDir) -> bool:
+    """Whether the leaderboard already holds ``run``'s seed in the entry ``run`` belongs to. A seed of the same
+    spec in another entry (one made on other dynamics, say) does not count: the new run starts its own entry."""
+    try:
+        doc = evidence_from_run(run)
+    except UserError:
+        return False  # add_runs reports what is wrong with it
+    key, seed = entry_key(doc), doc["config"]["seed"]
+    return any(entry.key == key and seed in {d["config"]["seed"] for d in entry.seeds} for entry in entries)
+
+
 def reproduce(
     board: Path, specs: Sequence[str], runs_root: Path, jobs: int, device: str, allow_dirty: bool
 ) -> None:
     """Train (or resume, or reuse) every seed of every spec, ``jobs`` trainings at a time, then add each spec's
-    runs as an entry (a seed already in the leaderboard is not added again).
+    runs as an entry (a seed already in that entry is not added again; reproducing a stale entry's spec on
+    today's dynamics starts a new entry beside it).
 
     Trainings are ordered seed by seed across specs (first seed of every spec, then the second, ...), so that
     an interrupted reproduction leaves comparable partial results for every spec."""
@@ -748,9 +760,12 @@ def reproduce(
             "training failed for " + ", ".join(f"{path} (see {path.with_suffix('.log')})" for path in failed)
         )
     entries, _ = read_entries(board / "evidence")
-    held = {(e.spec, doc["config"]["seed"]) for e in entries for doc in e.seeds}
     for name, spec in loaded:
-        runs = [RunDir(runs_root / name / f"seed{seed}") for seed in spec["seeds"] if (name, seed) not in held]
+        runs = [
+            run
+            for run in (RunDir(runs_root / name / f"seed{seed}") for seed in spec["seeds"])
+            if not _held(entries, run)
+        ]
         if runs:
             entry = add_runs(board, runs, name, None, allow_dirty)
             print(f"added {name}: seeds {' '.join(str(d['config']['seed']) for d in entry.seeds)}")

@@ -13,7 +13,7 @@ import pytest
 from baselines import leaderboard
 from baselines.commands import evaluate, train
 from baselines.errors import UserError
-from baselines.evidence import check_evidence, entry_key, entry_name, evidence_from_run
+from baselines.evidence import check_evidence, entry_key, entry_name, evidence_from_run, write_entry
 from baselines.rundir import RunDir
 
 #: A tiny protocol: 400 steps (before learning starts, so each run takes seconds), 3 episodes every 200.
@@ -388,6 +388,20 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     assert "training" not in capsys.readouterr().out
     assert evaluate.main([str(run.path), "--thresholds", "0.05", "--episodes", "2"]) == 0  # loads the plugin
     assert "held-out episodes (seed 2000001)" in capsys.readouterr().out
+
+    # The entry made stale (as if trained on other dynamics): reproducing its spec on today's dynamics starts a
+    # new entry beside it instead of skipping the seeds the stale one holds.
+    (entry,) = leaderboard.read_entries(board / "evidence")[0]
+    stale = [{**doc, "provenance": {**doc["provenance"], "dynamics_fingerprint": "0" * 16}} for doc in entry.seeds]
+    shutil.rmtree(board / "evidence" / entry.name)
+    write_entry(board / "evidence", stale, entry.spec, entry.success_level, allow_dirty=True)
+    rerun = [*argv[: argv.index("--runs-root") + 1], str(tmp_path / "runs_today"), *argv[argv.index("--jobs") :]]
+    assert leaderboard.main(rerun) == 0
+    assert "training" in capsys.readouterr().out
+    rows = _rows(board)
+    assert sorted(row["dynamics_fingerprint"] == "0" * 16 for row in rows) == [False, True]
+    assert all(row["seeds"] == "0 1" for row in rows)
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0  # the stale entry is reported, not a failure
 
     (board / "specs" / "reach_final.json").write_text(json.dumps({**spec, "eval_episodes": 3}))
     assert leaderboard.main(argv) == 2  # a run of another protocol is never reused
