@@ -48,6 +48,7 @@ __all__ = [
     "SCHEMA",
     "Entry",
     "check_evidence",
+    "commit_fields",
     "entry_key",
     "entry_name",
     "evidence_from_run",
@@ -309,11 +310,25 @@ def check_evidence(doc: Any, where: str) -> list[str]:
     return problems
 
 
+def commit_fields(provenance: dict[str, Any]) -> list[tuple[str, str]]:
+    """(field, commit) for each commit a seed trained on, in order: ``provenance.commit`` (the start; "unknown"
+    where missing), then each ``provenance.resumes[i].commit`` recorded. Reads malformed provenance without
+    failing: :func:`check_evidence` reports that itself."""
+    recorded = [("provenance.commit", provenance.get("commit", "unknown"))]
+    resumes = provenance.get("resumes", [])
+    if isinstance(resumes, list):
+        recorded += [
+            (f"provenance.resumes[{index}].commit", resume["commit"])
+            for index, resume in enumerate(resumes)
+            if isinstance(resume, dict) and "commit" in resume
+        ]
+    return [(field, str(commit)) for field, commit in recorded]
+
+
 def run_commits(provenance: dict[str, Any]) -> list[str]:
     """The commits a seed trained on: the one it started on, then each resume's (where recorded), in order,
     without repeats."""
-    resumed_on = [resume["commit"] for resume in provenance.get("resumes", []) if "commit" in resume]
-    return list(dict.fromkeys([provenance["commit"], *resumed_on]))
+    return list(dict.fromkeys(commit for _, commit in commit_fields(provenance)))
 
 
 def entry_key(doc: dict[str, Any]) -> dict[str, Any]:

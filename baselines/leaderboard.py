@@ -42,6 +42,7 @@ from baselines.errors import UserError, run_command
 from baselines.evidence import (
     Entry,
     check_evidence,
+    commit_fields,
     entry_key,
     evidence_from_run,
     read_entries,
@@ -134,20 +135,6 @@ def _round(value: float) -> float:
 
 def _is_dirty(commit: str) -> bool:
     return commit == "unknown" or commit.endswith("-dirty")
-
-
-def _dirty_commits(provenance: dict[str, Any]) -> list[tuple[str, str]]:
-    """(field, commit) for each dirty or unknown commit a seed trained on, the field being where the evidence
-    records it. Reads malformed provenance without failing: :func:`check_evidence` reports that itself."""
-    recorded = [("provenance.commit", provenance.get("commit", "unknown"))]
-    resumes = provenance.get("resumes", [])
-    if isinstance(resumes, list):
-        recorded += [
-            (f"provenance.resumes[{index}].commit", resume["commit"])
-            for index, resume in enumerate(resumes)
-            if isinstance(resume, dict) and "commit" in resume
-        ]
-    return [(field, str(commit)) for field, commit in recorded if _is_dirty(str(commit))]
 
 
 def entry_row(entry: Entry) -> dict[str, Any]:
@@ -589,7 +576,8 @@ def validate_runs(
         if not allow_dirty:
             found += [
                 f"{run.path}: {field}: {commit} is dirty or unknown (--allow-dirty to add it)"
-                for field, commit in _dirty_commits(doc["provenance"])
+                for field, commit in commit_fields(doc["provenance"])
+                if _is_dirty(commit)
             ]
         if spec is not None and not found:
             name, values = spec
