@@ -27,11 +27,9 @@ import csv
 import hashlib
 import io
 import json
-import subprocess
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -642,41 +640,6 @@ def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float |
 
 
 # -- reproducing specs ---------------------------------------------------------------------------------------
-def _train_command(spec: dict[str, Any], seed: int, run_dir: Path, resume: bool, device: str) -> list[str]:
-    command = [
-        sys.executable,
-        "-m",
-        "baselines.commands.train",
-        "--out",
-        str(run_dir),
-        "--no-progress",
-        "--device",
-        device,
-    ]
-    if resume:
-        return [*command, "--resume"]
-    config = _spec_config(spec, seed)
-    flags = {
-        "--env": config["env_id"],
-        "--strategy": config["strategy"],
-        "--preset": config["preset"],
-        "--distance-threshold": config["distance_threshold"],
-        "--rotation-threshold": config["rotation_threshold"],
-        "--seed": seed,
-        "--timesteps": config["timesteps"],
-        "--eval-freq": config["eval_freq"],
-        "--eval-episodes": config["eval_episodes"],
-        "--n-envs": config["n_envs"],
-        **{f"--{name.replace('_', '-')}": spec[name] for name in SETTINGS},
-    }
-    for flag, value in flags.items():
-        if value is not None:
-            command += [flag, str(value)]
-    for plugin in config["plugins"]:
-        command += ["--plugin", plugin]
-    return command
-
-
 def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     """``"new"``, ``"resume"`` or ``"done"`` for a run directory of ``spec`` and ``seed``; :class:`UserError` if
     it holds a run whose configuration or dynamics differ from the spec's in any field."""
@@ -720,33 +683,29 @@ def reproduce(
     today's dynamics starts a new entry beside it).
 
     Trainings are ordered seed by seed across specs (first seed of every spec, then the second, ...), so that
-    an interrupted reproduction leaves comparable partial results for every spec."""
+    an interrupted reproduction leaves comparable partial results for every spec. They run as ``ppb sweep``'s
+    do (:func:`baselines.sweep.run_local`: one thread each, output in ``<run dir>.log``, stopped with this
+    process), and the same command again resumes them."""
+    from baselines import sweep
+
     loaded = [load_spec(board, name) for name in specs]
-    tasks = []
+    runs = []
     for position in range(max(len(spec["seeds"]) for _, spec in loaded)):
         for name, spec in loaded:
-            if position >= len(spec["seeds"]):
-                continue
-            seed = spec["seeds"][position]
-            run = RunDir(runs_root / name / f"seed{seed}")
-            state = _run_state(run, spec, seed)
-            if state != "done":
-                tasks.append((run, _train_command(spec, seed, run.path, state == "resume", device)))
-
-    def train(task: tuple[RunDir, list[str]]) -> tuple[RunDir, int]:
-        run, command = task
-        log = run.path.with_suffix(".log")
-        log.parent.mkdir(parents=True, exist_ok=True)
-        print(f"training {run.path} (log {log})", flush=True)
-        with open(log, "a", encoding="utf-8") as file:
-            return run, subprocess.run(command, stdout=file, stderr=subprocess.STDOUT, check=False).returncode
-
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        failed = [run.path for run, code in pool.map(train, tasks) if code != 0]
+            if position < len(spec["seeds"]):
+                seed = spec["seeds"][position]
+                path = (runs_root / name / f"seed{seed}").absolute()
+                config = RunConfig.from_json(_spec_config(spec, seed))
+                settings = {setting: spec[setting] for setting in SETTINGS}
+                runs.append(sweep.Run(path, config, _run_state(RunDir(path), spec, seed), settings=settings))
+    todo = [run for run in runs if run.state != "done"]
+    if todo:
+        print(f"{len(todo)} runs to train, {jobs} at a time (each logs to <run dir>.log):", flush=True)
+        print("\n".join(f"  {run.path}" for run in todo), flush=True)
+    progress = sweep.Progress(todo, len(runs) - len(todo), 0)
+    failed = sweep.run_local(todo, jobs, device, progress) if todo else {}
     if failed:
-        raise UserError(
-            "training failed for " + ", ".join(f"{path} (see {path.with_suffix('.log')})" for path in failed)
-        )
+        raise UserError("training failed for " + ", ".join(f"{path} ({why})" for path, why in failed.items()))
     entries, _ = read_entries(board / "evidence")
     for name, spec in loaded:
         runs = [

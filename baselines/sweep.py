@@ -27,7 +27,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from itertools import product
 from pathlib import Path
 from typing import Any
@@ -120,12 +120,15 @@ class Run:
     """One run of a grid: where it lives, the configuration it must hold and its state on disk.
 
     ``state`` is ``new`` (no directory yet), ``resume`` (interrupted, or a shorter budget), ``done`` (complete
-    at the budget) or ``conflict`` (the directory holds something else, explained in ``problem``)."""
+    at the budget) or ``conflict`` (the directory holds something else, explained in ``problem``). ``settings``
+    are the run settings (:mod:`baselines.run_settings`) it is trained with, given to every start of it, so
+    that a resumed run whose recorded settings differ fails."""
 
     path: Path
     config: Any  # baselines.rundir.RunConfig, imported lazily so that --help stays fast
     state: str
     problem: str = ""
+    settings: dict[str, str] = field(default_factory=dict)
 
     @property
     def log(self) -> Path:
@@ -354,7 +357,7 @@ def plan(grid: Grid, out: Path, settings: dict[str, str] | None = None) -> list[
     for seed, env_id, strategy, threshold in product(grid.seeds, grid.envs, grid.strategies, grid.thresholds):
         path = (out / env_id / strategy / f"d{threshold:g}" / f"seed{seed}").absolute()
         config = run_config(grid, env_id, strategy, threshold, seed)
-        runs.append(Run(path, config, *run_state(path, config, settings)))
+        runs.append(Run(path, config, *run_state(path, config, settings), settings=dict(settings or {})))
     return runs
 
 
@@ -424,12 +427,17 @@ def _die_with_parent() -> Callable[[], None] | None:
     return lambda: prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
 
 
-def start_training(run: Run, device: str, threads: int, train_flags: Sequence[str] = ()) -> subprocess.Popen:
-    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads and the flags
-    ``train_flags`` that every run of the sweep shares (:func:`shared_train_flags`; a resumed run whose
-    recorded run settings differ then fails), appending its stdout and stderr to ``run.log``."""
+def settings_flags(settings: dict[str, str]) -> list[str]:
+    """The ``ppb train`` flags that give a run ``settings`` (``{"backend": "sbx"}`` -> ``--backend sbx``)."""
+    return [part for name, value in settings.items() for part in (f"--{name.replace('_', '-')}", value)]
+
+
+def start_training(run: Run, device: str, threads: int) -> subprocess.Popen:
+    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads and its settings,
+    appending its stdout and stderr to ``run.log``; the training gets SIGKILL if this process dies."""
     command = [sys.executable, "-m", "baselines.commands.train", *run.train_args()]
-    command += ["--device", device, "--torch-threads", str(threads), "--no-progress", *train_flags]
+    command += ["--device", device, "--torch-threads", str(threads), "--no-progress"]
+    command += settings_flags(run.settings)
     run.log.parent.mkdir(parents=True, exist_ok=True)
     with open(run.log, "a", encoding="utf-8") as log:
         log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} sweep: {' '.join(command)}\n")
@@ -471,10 +479,9 @@ class Progress:
         )
 
 
-def run_local(
-    todo: Sequence[Run], jobs: int, device: str, progress: Progress, train_flags: Sequence[str] = ()
-) -> dict[Path, str]:
-    """Train ``todo`` as subprocesses, ``jobs`` at a time, one thread each; ``{path: problem}`` of the failed."""
+def run_local(todo: Sequence[Run], jobs: int, device: str, progress: Progress) -> dict[Path, str]:
+    """Train ``todo`` as subprocesses, ``jobs`` at a time, one thread each, in order; ``{path: problem}`` of
+    the failed. Interrupted (Ctrl-C, or an exception), it stops the running trainings and starts no more."""
     pending = list(reversed(todo))
     running: dict[subprocess.Popen, Run] = {}
     failed: dict[Path, str] = {}
@@ -483,7 +490,7 @@ def run_local(
         while pending or running:
             while pending and len(running) < jobs:
                 run = pending.pop()
-                running[start_training(run, device, threads=1, train_flags=train_flags)] = run
+                running[start_training(run, device, threads=1)] = run
             for process in [p for p in running if p.poll() is not None]:
                 run = running.pop(process)
                 if process.returncode == 0:
@@ -512,12 +519,12 @@ def _ray_trial(config: dict[str, Any]) -> dict[str, int]:
     trial = config["trial"]
     path = Path(trial["path"])
     wanted = RunConfig.from_json(trial["config"])
-    run = Run(path, wanted, *run_state(path, wanted, trial["settings"]))
+    run = Run(path, wanted, *run_state(path, wanted, trial["settings"]), settings=trial["settings"])
     if run.state == "done":
         return {"returncode": 0}
     if run.state == "conflict":
         return {"returncode": 2}
-    process = start_training(run, trial["device"], trial["threads"], trial["train_flags"])
+    process = start_training(run, trial["device"], trial["threads"])
     try:
         returncode = process.wait()
     finally:
@@ -549,8 +556,7 @@ def run_ray(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: 
             "config": run.config.to_json(),
             "device": args.device,
             "threads": threads,
-            "train_flags": shared_train_flags(args),
-            "settings": train_settings(args),
+            "settings": run.settings,
         }
         for run in todo
     ]
@@ -727,19 +733,13 @@ def _sweep(args: argparse.Namespace) -> int:
     if todo and args.executor == "ray":
         failed.update(run_ray(todo, args, out, progress))
     elif todo:
-        failed.update(run_local(todo, _parallel(args), args.device, progress, shared_train_flags(args)))
+        failed.update(run_local(todo, _parallel(args), args.device, progress))
     return report(runs, failed)
 
 
 def train_settings(args: argparse.Namespace) -> dict[str, str]:
     """The run settings given to the sweep (:mod:`baselines.run_settings`), which every run must have."""
     return {name: getattr(args, name) for name in SETTINGS if getattr(args, name) is not None}
-
-
-def shared_train_flags(args: argparse.Namespace) -> list[str]:
-    """The ``ppb train`` flags of :func:`train_settings` that every run of the sweep gets."""
-    settings = train_settings(args)
-    return [part for name, value in settings.items() for part in (f"--{name.replace('_', '-')}", value)]
 
 
 def _parallel(args: argparse.Namespace) -> int:

@@ -57,14 +57,15 @@ def test_sweep_passes_the_backend_to_train(tmp_path: Path, monkeypatch: pytest.M
     monkeypatch.setattr(sweep.subprocess, "Popen", lambda command, **kwargs: commands.append(command))
     parser = argparse.ArgumentParser()
     sweep.add_arguments(parser)
-    flags = sweep.shared_train_flags(
+    settings = sweep.train_settings(
         parser.parse_args(["--out", "x", "--backend", "sbx", "--matmul-dtype", "bfloat16"])
     )
-    assert flags == ["--backend", "sbx", "--matmul-dtype", "bfloat16"]
-    run = sweep.Run(tmp_path / "run", SimpleNamespace(timesteps=1000), "resume")
-    sweep.start_training(run, "cpu", 1, flags)
-    sweep.start_training(run, "cpu", 1, sweep.shared_train_flags(parser.parse_args(["--out", "x"])))
-    assert commands[0][-4:] == flags and "--backend" not in commands[1] and "--matmul-dtype" not in commands[1]
+    assert settings == {"backend": "sbx", "matmul_dtype": "bfloat16"}
+    for given in (settings, sweep.train_settings(parser.parse_args(["--out", "x"]))):
+        run = sweep.Run(tmp_path / "run", SimpleNamespace(timesteps=1000), "resume", settings=given)
+        sweep.start_training(run, "cpu", 1)
+    assert commands[0][-4:] == ["--backend", "sbx", "--matmul-dtype", "bfloat16"]
+    assert "--backend" not in commands[1] and "--matmul-dtype" not in commands[1]
 
 
 def test_rl_zoo_conf_refuses_the_sbx_backend(monkeypatch: pytest.MonkeyPatch) -> None:

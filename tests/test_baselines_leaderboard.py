@@ -373,7 +373,7 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
         "--allow-dirty",
     ]  # fmt: skip  (the suite may run in a dirty checkout)
     assert leaderboard.main(argv) == 0
-    assert "training" in capsys.readouterr().out
+    assert "2 runs to train, 2 at a time" in capsys.readouterr().out
     (row,) = _rows(board)
     assert (row["strategy"], row["seeds"], row["timesteps"], row["spec"]) == (
         "final_test",
@@ -385,7 +385,7 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     assert run.read_config_json()["strategy_class"] == "final_plugin.FinalHerReplayBuffer"
 
     assert leaderboard.main(argv) == 0  # finished runs are reused, not retrained
-    assert "training" not in capsys.readouterr().out
+    assert "to train" not in capsys.readouterr().out
     assert evaluate.main([str(run.path), "--thresholds", "0.05", "--episodes", "2"]) == 0  # loads the plugin
     assert "held-out episodes (seed 2000001)" in capsys.readouterr().out
 
@@ -397,7 +397,7 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     write_entry(board / "evidence", stale, entry.spec, entry.success_level, allow_dirty=True)
     rerun = [*argv[: argv.index("--runs-root") + 1], str(tmp_path / "runs_today"), *argv[argv.index("--jobs") :]]
     assert leaderboard.main(rerun) == 0
-    assert "training" in capsys.readouterr().out
+    assert "2 runs to train" in capsys.readouterr().out
     rows = _rows(board)
     assert sorted(row["dynamics_fingerprint"] == "0" * 16 for row in rows) == [False, True]
     assert all(row["seeds"] == "0 1" for row in rows)
@@ -406,6 +406,38 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     (board / "specs" / "reach_final.json").write_text(json.dumps({**spec, "eval_episodes": 3}))
     assert leaderboard.main(argv) == 2  # a run of another protocol is never reused
     assert "eval_episodes 2 (spec: 3)" in capsys.readouterr().err
+
+
+def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from baselines import sweep
+
+    board = tmp_path / "board"
+    (board / "specs").mkdir(parents=True)
+    base = {"env_id": "PandaReach-v0", "strategy": "future", "preset": "small", "distance_threshold": 0.05,
+            "timesteps": 1100}  # fmt: skip
+    (board / "specs" / "a.json").write_text(json.dumps({**base, "seeds": [0, 1], "matmul_dtype": "bfloat16"}))
+    (board / "specs" / "b.json").write_text(json.dumps({**base, "seeds": [0], "backend": "sb3"}))
+    started = []
+
+    def run_local(todo: list, jobs: int, device: str, progress: object) -> dict:
+        started.extend(todo)
+        return {todo[-1].path: "exit code 1, log x"}
+
+    monkeypatch.setattr(sweep, "run_local", run_local)
+    argv = ["--dir", str(board), "reproduce", "a", "b", "--runs-root", str(tmp_path / "runs"), "--jobs", "3"]
+    assert leaderboard.main(argv) == 2
+    assert "training failed for " + str(tmp_path / "runs" / "a" / "seed1") in capsys.readouterr().err
+    assert [(run.path.parent.name, run.config.seed, run.state) for run in started] == [
+        ("a", 0, "new"),
+        ("b", 0, "new"),
+        ("a", 1, "new"),
+    ]
+    assert started[0].settings == {"backend": "sbx", "matmul_dtype": "bfloat16", "network_init": "torch"}
+    assert started[1].settings == {"backend": "sb3", "matmul_dtype": "float32", "network_init": "torch"}
+    flags = started[1].train_args() + sweep.settings_flags(started[1].settings)
+    assert flags[flags.index("--backend") + 1] == "sb3" and flags[flags.index("--seed") + 1] == "0"
 
 
 def test_the_figures_legend_counts_one_seed_in_the_singular() -> None:
