@@ -664,6 +664,16 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     return "done" if run.metrics_json.exists() and run.read_metrics()["complete"] else "resume"
 
 
+def _spec_run(spec: dict[str, Any], seed: int, path: Path) -> Any:
+    """The :class:`baselines.sweep.Run` that trains ``spec`` with ``seed`` in ``path``: its configuration, the
+    spec's run settings and the directory's state (:func:`_run_state`)."""
+    from baselines.sweep import Run
+
+    config = RunConfig.from_json(_spec_config(spec, seed))
+    settings = {name: spec[name] for name in SETTINGS}
+    return Run(path.absolute(), config, _run_state(RunDir(path), spec, seed), settings=settings)
+
+
 def _held(entries: Sequence[Entry], run: RunDir) -> bool:
     """Whether the leaderboard already holds ``run``'s seed in the entry ``run`` belongs to. A seed of the same
     spec in another entry (one made on other dynamics, say) does not count: the new run starts its own entry."""
@@ -689,15 +699,12 @@ def reproduce(
     from baselines import sweep
 
     loaded = [load_spec(board, name) for name in specs]
-    runs = []
-    for position in range(max(len(spec["seeds"]) for _, spec in loaded)):
-        for name, spec in loaded:
-            if position < len(spec["seeds"]):
-                seed = spec["seeds"][position]
-                path = (runs_root / name / f"seed{seed}").absolute()
-                config = RunConfig.from_json(_spec_config(spec, seed))
-                settings = {setting: spec[setting] for setting in SETTINGS}
-                runs.append(sweep.Run(path, config, _run_state(RunDir(path), spec, seed), settings=settings))
+    runs = [
+        _spec_run(spec, spec["seeds"][position], runs_root / name / f"seed{spec['seeds'][position]}")
+        for position in range(max(len(spec["seeds"]) for _, spec in loaded))
+        for name, spec in loaded
+        if position < len(spec["seeds"])
+    ]
     todo = [run for run in runs if run.state != "done"]
     if todo:
         print(f"{len(todo)} runs to train, {jobs} at a time (each logs to <run dir>.log):", flush=True)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from baselines import leaderboard
+from baselines import leaderboard, sweep
 from baselines.commands import evaluate, train
 from baselines.errors import UserError
 from baselines.evidence import check_evidence, entry_key, entry_name, evidence_from_run, write_entry
@@ -195,10 +195,8 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     (board / "specs" / "reach_sb3.json").write_text(json.dumps({**spec, "eval_episodes": 3, "backend": "sb3"}))
     assert _add(board, str(_copy(trained, "seed0", tmp_path / "sb3").path), "--spec", "reach_sb3") == 2
     assert "provenance.backend 'sbx' (spec: 'sb3')" in capsys.readouterr().err
-    command = leaderboard._train_command(
-        leaderboard.load_spec(board, "reach_sb3")[1], 0, tmp_path / "run", False, "cpu"
-    )
-    assert command[command.index("--backend") + 1] == "sb3"
+    run = leaderboard._spec_run(leaderboard.load_spec(board, "reach_sb3")[1], 0, tmp_path / "run")
+    assert run.settings["backend"] == "sb3" and run.state == "new"
     for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
                          ({"preset": "huge"}, "unknown preset"),
                          ({"backend": "tf"}, "backend: unknown value 'tf'"),
@@ -245,8 +243,8 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
     loaded = leaderboard.load_spec(board, "reach_bf16")[1]
-    command = leaderboard._train_command(loaded, 0, tmp_path / "run", False, "cpu")
-    assert command[command.index("--matmul-dtype") + 1] == "bfloat16"
+    flags = sweep.settings_flags(leaderboard._spec_run(loaded, 0, tmp_path / "run").settings)
+    assert flags[flags.index("--matmul-dtype") + 1] == "bfloat16"
     with pytest.raises(UserError, match="matmul_dtype 'float32' \\(spec: 'bfloat16'\\)"):
         leaderboard._run_state(float32, loaded, 0)  # a float32 run is never reused for a bfloat16 spec
     (board / "specs" / "bad.json").write_text(json.dumps({**spec, "matmul_dtype": "float16"}))
@@ -411,8 +409,6 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
 def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from baselines import sweep
-
     board = tmp_path / "board"
     (board / "specs").mkdir(parents=True)
     base = {"env_id": "PandaReach-v0", "strategy": "future", "preset": "small", "distance_threshold": 0.05,
