@@ -51,9 +51,27 @@ def _interval(scores: Mapping[str, object], function) -> tuple[dict[str, float],
 
 
 def _iqm(scores: np.ndarray) -> np.ndarray:
-    from rliable import metrics
+    """rliable's ``aggregate_iqm`` (``scipy.stats.trim_mean(scores, 0.25, axis=None)``) in the same operations,
+    to the bit, without scipy's per-call argument handling: the bootstrap calls it 2000 times per interval, and
+    that handling made ``verify`` take about a minute."""
+    values = np.ravel(scores)
+    low = int(0.25 * values.size)
+    high = values.size - low
+    return np.array([np.mean(np.partition(values, (low, high - 1))[low:high].astype(float))])
 
-    return np.array([metrics.aggregate_iqm(scores)])
+
+def _improvement(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """rliable's ``probability_of_improvement`` to the bit: per task the Mann-Whitney U of ``x`` over ``y`` (the
+    pairs it wins, ties counting half; an exact half-integer either way) over the pair count, 0.5 where the two
+    columns are equal, averaged over tasks. Computed directly for the same reason as :func:`_iqm`."""
+    probabilities = []
+    for a, b in zip(x.T, y.T, strict=True):
+        if np.array_equal(a, b):
+            probabilities.append(0.5)
+        else:
+            wins = np.sum(a[:, None] > b[None, :]) + 0.5 * np.sum(a[:, None] == b[None, :])
+            probabilities.append(wins / (len(a) * len(b)))
+    return np.array([np.mean(probabilities)])
 
 
 def iqm_interval(scores: np.ndarray) -> tuple[float, float, float]:
@@ -72,12 +90,7 @@ def aggregate_iqm(scores: Mapping[str, np.ndarray]) -> dict[str, tuple[float, fl
 def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     """P(X > Y): the probability that a run of X (``(runs, tasks)``) scores higher than a run of Y on a task
     (ties count half), averaged over tasks, with its 95% stratified-bootstrap interval."""
-    from rliable import metrics
-
-    def function(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.array([metrics.probability_of_improvement(a, b)])
-
-    points, intervals = _interval({"pair": (np.asarray(x, float), np.asarray(y, float))}, function)
+    points, intervals = _interval({"pair": (np.asarray(x, float), np.asarray(y, float))}, _improvement)
     return points["pair"], *intervals["pair"]
 
 

@@ -8,6 +8,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from baselines import leaderboard, sweep
@@ -440,3 +441,17 @@ def test_the_figures_legend_counts_one_seed_in_the_singular() -> None:
     from baselines.plotting import seeds_label
 
     assert [seeds_label(count) for count in (1, 2, 10)] == ["1 seed", "2 seeds", "10 seeds"]
+
+
+def test_the_bootstrap_statistics_equal_rliables_to_the_bit() -> None:
+    from rliable import metrics
+
+    from baselines import statistics
+
+    generator = np.random.default_rng(0)
+    for runs_x, runs_y, tasks in ((3, 3, 1), (6, 3, 1), (5, 4, 3), (10, 10, 2)):
+        x = np.round(generator.uniform(size=(runs_x, tasks)), 1)  # rounded: ties, as max success rates have
+        y = np.round(generator.uniform(size=(runs_y, tasks)), 1)
+        assert statistics._iqm(x)[0] == metrics.aggregate_iqm(x)
+        assert statistics._improvement(x, y)[0] == metrics.probability_of_improvement(x, y)
+        assert statistics._improvement(x, x)[0] == metrics.probability_of_improvement(x, x) == 0.5
