@@ -709,7 +709,7 @@ def reproduce(
     if todo:
         print(f"{len(todo)} runs to train, {jobs} at a time (each logs to <run dir>.log):", flush=True)
         print("\n".join(f"  {run.path}" for run in todo), flush=True)
-    progress = sweep.Progress(todo, len(runs) - len(todo), 0)
+    progress = sweep.Progress(todo, len(runs) - len(todo), 0, label="reproduce")
     failed = sweep.run_local(todo, jobs, device, progress) if todo else {}
     if failed:
         raise UserError("training failed for " + ", ".join(f"{path} ({why})" for path, why in failed.items()))

@@ -451,8 +451,9 @@ class Progress:
     """Grid-level progress lines: done / running / failed / pending counts and the aggregate env steps/s of
     this sweep's trainings (read from their ``metrics.json``, so it moves at evaluation points)."""
 
-    def __init__(self, todo: Sequence[Run], done_before: int, failed_before: int) -> None:
+    def __init__(self, todo: Sequence[Run], done_before: int, failed_before: int, label: str = "sweep") -> None:
         self.todo = list(todo)
+        self.label = label  # the command the lines come from
         self.done_before = done_before
         self.failed_before = failed_before
         self.base = {run.path: steps_done(run) if run.state == "resume" else 0 for run in todo}
@@ -472,7 +473,7 @@ class Progress:
         pending = len(self.todo) - finished - running - failed
         rate = trained / max(now - self.start, 1e-9)
         print(
-            f"[{time.strftime('%H:%M:%S')}] sweep: {self.done_before + finished} done, {running} running, "
+            f"[{time.strftime('%H:%M:%S')}] {self.label}: {self.done_before + finished} done, {running} running, "
             f"{self.failed_before + failed} failed, {pending} pending; {trained} env steps trained, "
             f"{rate:.1f} env steps/s",
             flush=True,

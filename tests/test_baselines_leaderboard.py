@@ -418,14 +418,17 @@ def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
     (board / "specs" / "b.json").write_text(json.dumps({**base, "seeds": [0], "backend": "sb3"}))
     started = []
 
-    def run_local(todo: list, jobs: int, device: str, progress: object) -> dict:
+    def run_local(todo: list, jobs: int, device: str, progress: sweep.Progress) -> dict:
         started.extend(todo)
+        progress.update(0, 1, 0)
         return {todo[-1].path: "exit code 1, log x"}
 
     monkeypatch.setattr(sweep, "run_local", run_local)
     argv = ["--dir", str(board), "reproduce", "a", "b", "--runs-root", str(tmp_path / "runs"), "--jobs", "3"]
     assert leaderboard.main(argv) == 2
-    assert "training failed for " + str(tmp_path / "runs" / "a" / "seed1") in capsys.readouterr().err
+    captured = capsys.readouterr()
+    assert "] reproduce: 0 done, 1 running, 0 failed, 2 pending" in captured.out  # its progress, named for it
+    assert "training failed for " + str(tmp_path / "runs" / "a" / "seed1") in captured.err
     assert [(run.path.parent.name, run.config.seed, run.state) for run in started] == [
         ("a", 0, "new"),
         ("b", 0, "new"),
