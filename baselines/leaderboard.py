@@ -31,8 +31,9 @@ import sys
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import zip_longest
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -51,6 +52,9 @@ from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
 from baselines.run_settings import SETTINGS, new_run_settings, recorded_settings, settings_label, settings_problems
 from baselines.rundir import RunConfig, RunDir, atomic_write_text
 from panda_precision_bench.precision import positive_number_problem
+
+if TYPE_CHECKING:
+    from baselines.sweep import Run  # imported where used: it pulls in the trainer
 
 __all__ = ["COLUMNS", "main", "render_outputs", "rows_from_entries", "verify"]
 
@@ -664,7 +668,12 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     return "done" if run.metrics_json.exists() and run.read_metrics()["complete"] else "resume"
 
 
-def _spec_run(spec: dict[str, Any], seed: int, path: Path) -> Any:
+def _seed_dir(runs_root: Path, name: str, seed: int) -> Path:
+    """Where ``reproduce`` trains seed ``seed`` of spec ``name``."""
+    return runs_root / name / f"seed{seed}"
+
+
+def _spec_run(spec: dict[str, Any], seed: int, path: Path) -> Run:
     """The :class:`baselines.sweep.Run` that trains ``spec`` with ``seed`` in ``path``: its configuration, the
     spec's run settings and the directory's state (:func:`_run_state`)."""
     from baselines.sweep import Run
@@ -700,10 +709,10 @@ def reproduce(
 
     loaded = [load_spec(board, name) for name in specs]
     runs = [
-        _spec_run(spec, spec["seeds"][position], runs_root / name / f"seed{spec['seeds'][position]}")
-        for position in range(max(len(spec["seeds"]) for _, spec in loaded))
-        for name, spec in loaded
-        if position < len(spec["seeds"])
+        _spec_run(spec, seed, _seed_dir(runs_root, name, seed))
+        for seeds in zip_longest(*(spec["seeds"] for _, spec in loaded))  # the n-th seed of every spec
+        for (name, spec), seed in zip(loaded, seeds, strict=True)
+        if seed is not None
     ]
     todo = [run for run in runs if run.state != "done"]
     if todo:
@@ -717,7 +726,7 @@ def reproduce(
     for name, spec in loaded:
         runs = [
             run
-            for run in (RunDir(runs_root / name / f"seed{seed}") for seed in spec["seeds"])
+            for run in (RunDir(_seed_dir(runs_root, name, seed)) for seed in spec["seeds"])
             if not _held(entries, run)
         ]
         if runs:
