@@ -239,10 +239,21 @@ def comparisons(entries: Sequence[Entry]) -> list[dict[str, Any]]:
     return found
 
 
-def _aggregate_scores(entries: Sequence[Entry]) -> dict[str, dict[str, np.ndarray]]:
-    """Per ``"<preset>, <backend>"`` (never pooled), per strategy, the ``(runs, tasks)`` max-success matrix over
-    the comparison groups that have every strategy of that preset and backend with the same number of seeds
-    (rliable's matrices need equal runs per task)."""
+@dataclass(frozen=True)
+class _Pool:
+    """The comparisons of one preset and backend that an aggregate pools: ``scores`` per strategy, the
+    ``(runs, tasks)`` max-success matrix; ``groups`` the comparisons in it, ``left_out`` those of other seed
+    counts."""
+
+    scores: dict[str, np.ndarray]
+    groups: list[str]
+    left_out: list[str]
+
+
+def _aggregate_scores(entries: Sequence[Entry]) -> dict[str, _Pool]:
+    """Per ``"<preset>, <backend>"`` (never pooled) the comparison groups that have every strategy of that
+    preset and backend, each with one seed count: rliable's matrices need equal runs per task, so a pool keeps
+    the seed count that most of its groups have (on a tie the larger one) and names the groups it leaves out."""
     pools: dict[str, list[dict[str, Entry]]] = defaultdict(list)
     for group in _groups(entries).values():
         if len(group) > 1:
@@ -251,14 +262,19 @@ def _aggregate_scores(entries: Sequence[Entry]) -> dict[str, dict[str, np.ndarra
     aggregated = {}
     for pool, groups in sorted(pools.items()):
         strategies = sorted(set.intersection(*(set(g) for g in groups)))
-        scores: dict[str, list[np.ndarray]] = {strategy: [] for strategy in strategies}
+        if len(strategies) < 2:
+            continue
+        by_runs: dict[int, list[dict[str, Entry]]] = defaultdict(list)
         for group in groups:
-            columns = [_maxima(group[strategy]) for strategy in strategies]
-            if len({len(column) for column in columns}) == 1:
-                for strategy, column in zip(strategies, columns, strict=True):
-                    scores[strategy].append(column)
-        if len(strategies) > 1 and all(scores.values()):
-            aggregated[pool] = {s: np.stack(c, axis=1) for s, c in scores.items()}
+            runs = {len(group[strategy].seeds) for strategy in strategies}
+            if len(runs) == 1:
+                by_runs[runs.pop()].append(group)
+        if not by_runs:
+            continue
+        kept = max(by_runs.items(), key=lambda item: (len(item[1]), item[0]))[1]
+        scores = {s: np.stack([_maxima(group[s]) for group in kept], axis=1) for s in strategies}
+        left_out = [_group_slug(group) for group in groups if not any(group is k for k in kept)]
+        aggregated[pool] = _Pool(scores, [_group_slug(group) for group in kept], left_out)
     return aggregated
 
 
@@ -281,9 +297,13 @@ def _row_interval(row: dict[str, Any], name: str) -> str:
 
 
 def render_readme(
-    rows: Sequence[dict[str, Any]], compared: Sequence[dict[str, Any]], aggregate: dict, figures: Sequence[str]
+    rows: Sequence[dict[str, Any]],
+    compared: Sequence[dict[str, Any]],
+    aggregate: dict[str, tuple[dict[str, tuple[float, float, float]], _Pool]],
+    figures: Sequence[str],
 ) -> str:
-    """``leaderboard/README.md``: the rows, the comparisons, the aggregate and the figure links."""
+    """``leaderboard/README.md``: the rows, the comparisons, the aggregate (per pool, each strategy's IQM with
+    its interval, and the pool) and the figure links."""
     lines = [
         "# Leaderboard",
         "",
@@ -341,16 +361,22 @@ def render_readme(
         lines += [
             "",
             "Aggregate over tasks, per preset and backend (never pooled): IQM of max success over all runs of the",
-            "comparisons that have every strategy:",
+            "comparisons that have every strategy, with one seed count per preset and backend (rliable's matrices",
+            "need equal runs per task):",
             "",
             "| preset, backend | strategy | IQM of max success [95% CI] |",
             "|---|---|---|",
         ]
         lines += [
             f"| {pool} | {name} | {_interval_text(*values)} |"
-            for pool, by_strategy in aggregate.items()
+            for pool, (by_strategy, _) in aggregate.items()
             for name, values in sorted(by_strategy.items())
         ]
+        lines.append("")
+        for name, (_, pool) in aggregate.items():
+            runs = next(iter(pool.scores.values())).shape[0]
+            left_out = f"; left out, other seed counts: {', '.join(pool.left_out)}" if pool.left_out else ""
+            lines.append(f"- {name}: {runs} seeds each of {', '.join(pool.groups)}{left_out}")
     if figures:
         lines += ["", "Figures (learning curves: seed mean ± 1 std, from the evidence):", ""]
         lines += [f"![{Path(name).stem}](figures/{name})" for name in figures]
@@ -365,7 +391,7 @@ class _Outputs:
     problems: list[str]
     csv_text: str
     readme: str
-    scores: dict[str, dict[str, np.ndarray]]
+    pools: dict[str, _Pool]
     figures: list[str]
 
 
@@ -374,15 +400,15 @@ def _outputs(board: Path) -> _Outputs:
 
     entries, problems = read_entries(board / "evidence")
     rows = rows_from_entries(entries)
-    scores = _aggregate_scores(entries)
-    aggregate = {pool: aggregate_iqm(by_strategy) for pool, by_strategy in scores.items()}
+    pools = _aggregate_scores(entries)
+    aggregate = {name: (aggregate_iqm(pool.scores), pool) for name, pool in pools.items()}
     figures = [f"{_group_slug(group)}.png" for group in _groups(entries).values()]
-    figures += [_profile_name(pool) for pool in scores]
+    figures += [_profile_name(name) for name in pools]
     readme = render_readme(rows, comparisons(entries), aggregate, figures)
-    return _Outputs(entries, problems, _csv_text(rows), readme, scores, figures)
+    return _Outputs(entries, problems, _csv_text(rows), readme, pools, figures)
 
 
-def _plot_figures(board: Path, entries: Sequence[Entry], scores: dict) -> None:
+def _plot_figures(board: Path, entries: Sequence[Entry], pools: dict[str, _Pool]) -> None:
     from baselines.plotting import plot_curve_panel, seeds_label
     from baselines.statistics import plot_performance_profiles
 
@@ -397,8 +423,8 @@ def _plot_figures(board: Path, entries: Sequence[Entry], scores: dict) -> None:
         key = next(iter(group.values())).key
         title = f"{key['env_id']} at {_thresholds(key)} [{key['preset']}, {settings_label(key)}]"
         plot_curve_panel(lines, title, figures / f"{_group_slug(group)}.png")
-    for pool, by_strategy in scores.items():
-        plot_performance_profiles(by_strategy, figures / _profile_name(pool), f"max success rate tau ({pool})")
+    for name, pool in pools.items():
+        plot_performance_profiles(pool.scores, figures / _profile_name(name), f"max success rate tau ({name})")
 
 
 def render_outputs(board: Path) -> None:
@@ -408,7 +434,7 @@ def render_outputs(board: Path) -> None:
         raise UserError("the evidence has problems:\n  " + "\n  ".join(outputs.problems))
     atomic_write_text(board / "results.csv", outputs.csv_text)
     atomic_write_text(board / "README.md", outputs.readme)
-    _plot_figures(board, outputs.entries, outputs.scores)
+    _plot_figures(board, outputs.entries, outputs.pools)
 
 
 def _today_fingerprints(entries: Sequence[Entry]) -> dict[str, str]:

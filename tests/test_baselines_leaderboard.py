@@ -3,6 +3,7 @@ statistics, and reproducing a spec with a user strategy."""
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import shutil
@@ -330,6 +331,26 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
     assert f"| next_future | {expected:.2f} [{expected:.2f}, {expected:.2f}] |" in readme
     profile = "performance_profiles_small_sbx.png"  # one per preset and backend, never pooled
     assert profile in readme and (board / "figures" / profile).exists()
+
+
+def test_aggregate_keeps_one_seed_count_per_preset_and_backend(trained: Path, tmp_path: Path) -> None:
+    """Comparisons of one preset and backend with other seed counts (three seeds a side at one threshold, one
+    at another, as Push at 5 cm and 2 cm once had) aggregate over the count most of them share, and the
+    README names the comparison left out; they are never stacked into a ragged matrix."""
+    board = tmp_path / "board"
+    base = [evidence_from_run(_copy(trained, f"seed{seed}", tmp_path)) for seed in range(3)]
+    for strategy in ("future", "next_future"):
+        for threshold, n_seeds in ((0.05, 3), (0.02, 1)):
+            docs = [copy.deepcopy(doc) for doc in base[:n_seeds]]
+            for doc in docs:
+                doc["config"].update(strategy=strategy, distance_threshold=threshold)
+            write_entry(board / "evidence", docs, "", 0.9, allow_dirty=False)
+    assert leaderboard.main(["--dir", str(board), "render"]) == 0
+    readme = (board / "README.md").read_text()
+    (line,) = [line for line in readme.splitlines() if line.startswith("- small, sbx: ")]
+    assert line.startswith("- small, sbx: 3 seeds each of PandaReach-v0_d0.05_small_400steps_sbx_")
+    assert "; left out, other seed counts: PandaReach-v0_d0.02_small_400steps_sbx_" in line
+    assert (board / "figures" / "performance_profiles_small_sbx.png").exists()
 
 
 PLUGIN = '''
