@@ -6,6 +6,7 @@ Commands::
     python -m baselines.leaderboard verify       # recompute every row from the evidence; exit 0 iff all agree
     python -m baselines.leaderboard render       # regenerate results.csv, README.md and the figures
     python -m baselines.leaderboard reproduce SPEC [SPEC ...] [--jobs 2]   # train every seed, then add
+    python -m baselines.leaderboard plot ENTRY [ENTRY ...] --out FIG.png  # chosen entries on one panel
 
 ``leaderboard/evidence/`` holds one directory per entry with a seed file per run (:mod:`baselines.evidence`);
 ``results.csv``, ``README.md`` and ``figures/`` are generated from the evidence alone. An entry is one
@@ -427,6 +428,56 @@ def _plot_figures(board: Path, entries: Sequence[Entry], pools: dict[str, _Pool]
         plot_performance_profiles(pool.scores, figures / _profile_name(name), f"max success rate tau ({name})")
 
 
+#: What tells plotted entries apart, besides the strategy: each part's text for an entry's key. The parts that
+#: all plotted entries share make the title, the others each line's label.
+_PLOT_PARTS = {
+    "env": lambda key: key["env_id"],
+    "thresholds": _thresholds,
+    "preset": lambda key: key["preset"],
+    "steps": lambda key: f"{key['timesteps']} steps",
+    "protocol": lambda key: f"eval {key['eval_freq']} x {key['eval_episodes']}, {key['n_envs']} envs",
+    "settings": settings_label,
+    "plugins": lambda key: " + ".join(key["plugins"]),  # empty, and so left out, without plugins
+    "dynamics": lambda key: f"dynamics {key['dynamics_fingerprint'][:6]} T={key['max_episode_steps']}",
+}
+
+
+def plot_entries(board: Path, names: Sequence[str], out: Path, metric: str = "success_rate") -> None:
+    """One panel of the named entries' learning curves (seed mean ± 1 std, from the evidence), for comparisons
+    that the rendered figures keep apart (backends, dynamics, presets). ``names`` are entry directory names
+    (or paths to them); the title holds what the entries share, each label the strategy and what differs."""
+    from baselines.plotting import plot_curve_panel, seeds_label
+
+    entries, problems = read_entries(board / "evidence")
+    if problems:
+        raise UserError("the evidence has problems:\n  " + "\n  ".join(problems))
+    by_name = {entry.name: entry for entry in entries}
+    wanted = [Path(name).name for name in names]
+    unknown = [name for name in wanted if name not in by_name]
+    if unknown:
+        raise UserError(f"no such entries in {board / 'evidence'}: {', '.join(unknown)}")
+    if len(set(wanted)) != len(wanted):
+        raise UserError(f"entries named twice: {', '.join(sorted({n for n in wanted if wanted.count(n) > 1}))}")
+    chosen = [by_name[name] for name in wanted]
+    texts = [{part: text(entry.key) for part, text in _PLOT_PARTS.items()} for entry in chosen]
+    shared = [part for part in _PLOT_PARTS if len({t[part] for t in texts}) == 1]
+    lines = {}
+    for entry, text in zip(chosen, texts, strict=True):
+        differing = ", ".join(text[part] or "no plugins" for part in _PLOT_PARTS if part not in shared)
+        settings = f" [{differing}]" if differing else ""
+        label = f"{entry.key['strategy']}{settings} ({seeds_label(len(entry.seeds))})"
+        if label in lines:  # keys whose texts agree (fingerprints equal in 6 digits): the names tell them apart
+            label = f"{label} {entry.name}"
+        lines[label] = [_curve(doc, metric) for doc in entry.seeds]
+    # Two title lines: the task and budget, then the rest that all entries share.
+    first = [part for part in shared if part in ("env", "thresholds", "preset", "steps")]
+    title = "\n".join(
+        ", ".join(text for part in parts if (text := texts[0][part]))
+        for parts in (first, [part for part in shared if part not in first])
+    ).strip()
+    plot_curve_panel(lines, title, out, ylabel=metric.replace("_", " "))
+
+
 def render_outputs(board: Path) -> None:
     """Regenerate ``results.csv``, ``README.md`` and ``figures/`` from ``board/evidence``."""
     outputs = _outputs(board)
@@ -778,6 +829,10 @@ def _command(args: argparse.Namespace) -> int:
         n_entries = len(read_entries(board / "evidence")[0])
         print(f"verified {n_entries} entries: every row agrees with its evidence ({len(stale)} stale)")
         return 0
+    elif args.command == "plot":
+        plot_entries(board, args.entries, Path(args.out), args.metric)
+        print(f"wrote {args.out}")
+        return 0
     else:
         render_outputs(board)
     print(f"updated {board / 'results.csv'}, {board / 'README.md'} and {board / 'figures'}")
@@ -785,6 +840,7 @@ def _command(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from baselines.commands.plot import add_figure_arguments
     from panda_precision_bench.arguments import positive_int
 
     parser = argparse.ArgumentParser(prog="python -m baselines.leaderboard", description=__doc__.splitlines()[0])
@@ -809,6 +865,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     commands.add_parser("verify", help="recompute every row from the evidence; exit 0 only if all agree")
     commands.add_parser("render", help="regenerate results.csv, README.md and figures/ from the evidence")
+    plot = commands.add_parser(
+        "plot", help="one figure of chosen entries' learning curves (across backends, dynamics, presets)"
+    )
+    plot.add_argument("entries", nargs="+", metavar="ENTRY", help="entry directory name (or path) in DIR/evidence")
+    add_figure_arguments(plot)
     return run_command(_command, parser.parse_args(argv))
 
 

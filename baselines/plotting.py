@@ -77,11 +77,13 @@ def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "succe
     _save(figure, out)
 
 
-def plot_curve_panel(lines: dict[str, Sequence[LearningCurve]], title: str, out: Path) -> None:
+def plot_curve_panel(
+    lines: dict[str, Sequence[LearningCurve]], title: str, out: Path, ylabel: str = "success rate"
+) -> None:
     """One panel: per label, the seed mean of its learning curves with a band of one (population) standard
     deviation."""
     figure, axis = plt.subplots(figsize=(6, 4.2))
-    _draw_curves(axis, lines, title, "success rate")
+    _draw_curves(axis, lines, title, ylabel)
     _save(figure, out)
 
 

@@ -254,6 +254,54 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
         leaderboard.load_spec(board, "bad")
 
 
+def test_plot_puts_chosen_entries_on_one_panel_labelled_by_what_differs(
+    trained: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = tmp_path / "board"
+    bf16 = _copy(trained, "seed0", tmp_path / "bf16")
+    _edit_config(bf16, matmul_dtype="bfloat16")  # 400 steps end before learning starts: the same outcomes
+    for run in (_copy(trained, "seed0", tmp_path / "f32"), _copy(trained, "seed1", tmp_path / "f32"), bf16):
+        assert _add(board, str(run.path)) == 0
+    names = sorted(path.name for path in (board / "evidence").iterdir())
+    assert len(names) == 2 and "_sbx-bfloat16_" in names[0] and "_sbx_" in names[1]
+
+    drawn: dict = {}
+    from baselines import plotting
+
+    monkeypatch.setattr(plotting, "plot_curve_panel", lambda lines, title, out, ylabel: drawn.update(
+        lines=lines, title=title, out=out, ylabel=ylabel))  # fmt: skip
+    out = tmp_path / "both.png"
+    assert leaderboard.main(["--dir", str(board), "plot", *names, "--out", str(out)]) == 0
+    assert list(drawn["lines"]) == ["future [sbx-bfloat16] (1 seed)", "future [sbx] (2 seeds)"]
+    assert [len(curves) for curves in drawn["lines"].values()] == [1, 2]
+    assert drawn["title"].startswith("PandaReach-v0, 0.05 m, small, 400 steps\neval 200 x 3, 1 envs, dynamics ")
+    assert drawn["out"] == out and drawn["ylabel"] == "success rate"
+
+    # Paths work as names; the final-step metric reads the evidence's other curve.
+    paths = [str(board / "evidence" / name) for name in names]
+    assert leaderboard.main(["--dir", str(board), "plot", *paths, "--out", str(out), "--metric",
+                             "final_success_rate"]) == 0  # fmt: skip
+    evidence = json.loads((board / "evidence" / names[0] / "seed0.json").read_text())["evaluations"]
+    curve = drawn["lines"]["future [sbx-bfloat16] (1 seed)"][0]
+    assert curve.success.tolist() == [e["final_success_rate"] for e in evidence]
+    assert drawn["ylabel"] == "final success rate"
+
+    capsys.readouterr()
+    assert leaderboard.main(["--dir", str(board), "plot", names[0], "no_such_entry", "--out", str(out)]) == 2
+    assert "no such entries in" in capsys.readouterr().err
+    assert leaderboard.main(["--dir", str(board), "plot", names[0], names[0], "--out", str(out)]) == 2
+    assert f"entries named twice: {names[0]}" in capsys.readouterr().err
+
+
+def test_plot_writes_the_figure(trained: Path, tmp_path: Path) -> None:
+    board = tmp_path / "board"
+    assert _add(board, str(_copy(trained, "seed0", tmp_path).path)) == 0
+    (name,) = (path.name for path in (board / "evidence").iterdir())
+    out = tmp_path / "figure.png"
+    assert leaderboard.main(["--dir", str(board), "plot", name, "--out", str(out)]) == 0
+    assert out.read_bytes().startswith(b"\x89PNG")
+
+
 def test_evidence_without_run_settings_reads_as_it_was_made(trained: Path, tmp_path: Path) -> None:
     doc = evidence_from_run(_copy(trained, "seed0", tmp_path))
     assert doc["provenance"]["matmul_dtype"] == "float32" and doc["provenance"]["network_init"] == "torch"

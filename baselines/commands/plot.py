@@ -18,7 +18,7 @@ from pathlib import Path
 from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
 
-__all__ = ["HELP", "add_arguments", "main", "register", "run"]
+__all__ = ["HELP", "add_arguments", "add_figure_arguments", "main", "register", "run"]
 
 HELP = "draw the learning curves of training runs (seed mean and one-std band)"
 
@@ -26,6 +26,11 @@ HELP = "draw the learning curves of training runs (seed mean and one-std band)"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``plot`` arguments to ``parser``."""
     parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run directories written by train")
+    add_figure_arguments(parser)
+
+
+def add_figure_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add a learning-curve figure's ``--out`` and ``--metric`` to ``parser`` (also the leaderboard's ``plot``)."""
     parser.add_argument("--out", required=True, help="output image (.png, .pdf, .svg)")
     parser.add_argument(
         "--metric",
