@@ -428,6 +428,12 @@ def _plot_figures(board: Path, entries: Sequence[Entry], pools: dict[str, _Pool]
         plot_performance_profiles(pool.scores, figures / _profile_name(name), f"max success rate tau ({name})")
 
 
+def _refuse_problems(problems: Sequence[str]) -> None:
+    """:class:`UserError` listing ``problems``, if any: files and figures come only from sound evidence."""
+    if problems:
+        raise UserError("the evidence has problems:\n  " + "\n  ".join(problems))
+
+
 #: What tells plotted entries apart, besides the strategy: each part's text for an entry's key. The parts that
 #: all plotted entries share make the title, the others each line's label.
 _PLOT_PARTS = {
@@ -449,8 +455,7 @@ def plot_entries(board: Path, names: Sequence[str], out: Path, metric: str = "su
     from baselines.plotting import plot_curve_panel, seeds_label
 
     entries, problems = read_entries(board / "evidence")
-    if problems:
-        raise UserError("the evidence has problems:\n  " + "\n  ".join(problems))
+    _refuse_problems(problems)
     by_name = {entry.name: entry for entry in entries}
     wanted = [Path(name).name for name in names]
     unknown = [name for name in wanted if name not in by_name]
@@ -481,8 +486,7 @@ def plot_entries(board: Path, names: Sequence[str], out: Path, metric: str = "su
 def render_outputs(board: Path) -> None:
     """Regenerate ``results.csv``, ``README.md`` and ``figures/`` from ``board/evidence``."""
     outputs = _outputs(board)
-    if outputs.problems:
-        raise UserError("the evidence has problems:\n  " + "\n  ".join(outputs.problems))
+    _refuse_problems(outputs.problems)
     atomic_write_text(board / "results.csv", outputs.csv_text)
     atomic_write_text(board / "README.md", outputs.readme)
     _plot_figures(board, outputs.entries, outputs.pools)
