@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from panda_precision_bench.controllers import Workspace
-from panda_precision_bench.controllers.ee_controller import downward_rotation
+from panda_precision_bench.controllers.ee_controller import downward_pose, downward_rotation
 from panda_precision_bench.robot import HOME_ARM_QPOS, joint_velocity_limits
 
 
@@ -102,9 +102,9 @@ def test_workspace_validation():
 
 @pytest.mark.parametrize("yaw", [-1.5, -0.3, 0.0, 0.7, 1.5])
 def test_downward_pose_matches_the_rotation_matrix(yaw):
-    from panda_precision_bench.controllers.ee_controller import downward_pose
+    import mink
 
-    pose = downward_pose(np.array([0.1, 0.2, 0.3]), yaw)
+    pose = mink.SE3(np.array(downward_pose(np.array([0.1, 0.2, 0.3]), yaw)))
     np.testing.assert_allclose(pose.rotation().as_matrix(), downward_rotation(yaw), atol=1e-12)
     np.testing.assert_allclose(pose.translation(), [0.1, 0.2, 0.3])
 
@@ -150,6 +150,9 @@ def test_the_ik_step_is_the_one_mink_solve_ik_computes(env):
         qpos = HOME_ARM_QPOS + rng.uniform(-0.3, 0.3, 7)
         target, yaw = rng.uniform([-0.2, -0.2, 0.02], [0.2, 0.2, 0.3]), rng.uniform(-1.5, 1.5)
         ours = controller.compute(target, yaw, qpos).copy()
+        controller.configuration.update(qpos)
+        pose = downward_pose(controller.workspace.clip(*target), yaw)
+        controller._frame_task.set_target(mink.SE3(np.array(pose)))
         reference = mink.solve_ik(
             controller.configuration,
             [controller._frame_task, controller._posture_task],

@@ -7,8 +7,9 @@ limits of the URDF (mink's ``ConfigurationLimit`` and ``VelocityLimit``) bound t
 on the joint displacement, so they are passed to daqp as one pair of bounds instead of 28 general inequality
 rows; that, calling daqp directly and assembling the objective with fewer NumPy calls cut a control step from
 98 to 30 us (warm caches; 47 inside a step, where its code is cold after the physics) with the same solution
-(``tests/test_controller.py`` checks it against ``mink.solve_ik``). The solution is a joint velocity for the
-control period, which the arm servos follow as a ramp from the measured configuration
+(``tests/test_controller.py`` checks it against ``mink.solve_ik``). The frame task's error and Jacobian are
+mink's compiled SE3 operations, called here directly on one reading of the TCP pose. The solution is a joint
+velocity for the control period, which the arm servos follow as a ramp from the measured configuration
 (:meth:`panda_precision_bench.robot.PandaRobot.track`).
 
 Each step starts from the measured configuration and keeps no command of its own: when contact blocks the
@@ -26,6 +27,7 @@ import daqp
 import mink
 import mujoco
 import numpy as np
+from mink.lie import _lie_ops_c as _lie  # mink's compiled SE3 operations, the ones its FrameTask calls
 
 from panda_precision_bench.robot import TCP_SITE, build_ik_model, joint_velocity_limits
 
@@ -46,12 +48,13 @@ def downward_rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _DOWN
 
 
-def downward_pose(position: Sequence[float], yaw: float) -> mink.SE3:
-    """TCP pose at ``position`` (x, y, z) pointing down at ``yaw``: the quaternion of Rz(yaw) @ Rx(pi) is
-    (0, cos(yaw/2), sin(yaw/2), 0), written out because building it from the matrix costs a tenth of a solve."""
+def downward_pose(position: Sequence[float], yaw: float) -> tuple[float, ...]:
+    """TCP pose at ``position`` (x, y, z) pointing down at ``yaw``, in mink's SE3 layout ``wxyz_xyz``
+    (quaternion, then translation): the quaternion of Rz(yaw) @ Rx(pi) is (0, cos(yaw/2), sin(yaw/2), 0),
+    written out because building it from the matrix costs a tenth of a solve."""
     half = 0.5 * yaw
     x, y, z = position
-    return mink.SE3(np.array((0.0, math.cos(half), math.sin(half), 0.0, x, y, z)))
+    return 0.0, math.cos(half), math.sin(half), 0.0, x, y, z
 
 
 @dataclass(frozen=True)
@@ -113,20 +116,25 @@ class EndEffectorController:
             raise ValueError("the posture error below assumes the IK model has hinge joints only")
         if self._frame_task.gain != 1.0:
             raise ValueError("the objective below assumes the frame task's gain is 1")
+        if model.neq:
+            raise ValueError("the kinematics below assume the IK model has no equality constraints")
+        self._model, self._data = model, self.configuration.data
+        self._site = model.site(TCP_SITE).id
+        self._target = np.empty(7)  # the target pose, mink's wxyz_xyz layout
+        self._site_jacobian = np.empty((6, model.nv))
+        self._lm_damping = self._frame_task.lm_damping
         self._negative_cost = -self._frame_task.cost
-        self._cost_column = self._frame_task.cost[:, None]
+        self._negative_cost_column = self._negative_cost[:, None]
         self._posture_task.set_target(self.configuration.q)
         posture_hessian = self._posture_task.compute_qp_objective(self.configuration).H
         self._posture_diagonal = np.diag(posture_hessian).copy()
         if not np.array_equal(np.diag(self._posture_diagonal), posture_hessian):
             raise RuntimeError("the posture task's Hessian is not diagonal: does the IK model have a free joint?")
         # mink.ConfigurationLimit's bounds (its default gain: approach a joint limit by at most 95% of the
-        # remaining range per step) and mink.VelocityLimit's, as boxes on the displacement over control_dt;
-        # lower bounds in row 0, upper in row 1, so that each operation computes both.
-        self._limits = model.jnt_range.T.copy()
+        # remaining range per step) and mink.VelocityLimit's, as boxes on the displacement over control_dt:
+        # per joint, the lower and upper limit and the largest step.
         max_step = control_dt * np.array([joint_velocity_limits()[model.joint(j).name] for j in range(model.njnt)])
-        self._step_floor = np.stack([-max_step, np.full_like(max_step, -np.inf)])
-        self._step_ceiling = np.stack([np.full_like(max_step, np.inf), max_step])
+        self._limits = (*model.jnt_range.T.tolist(), max_step.tolist())
         self._no_rows = np.zeros((0, model.nv))
         self._sense = np.zeros(model.nv, dtype=np.intc)
 
@@ -156,15 +164,30 @@ class EndEffectorController:
 
         The target is clipped to the workspace first.
         """
-        configuration, frame_task = self.configuration, self._frame_task
-        configuration.update(measured_arm_qpos)
-        frame_task.set_target(downward_pose(self.workspace.clip(*target_position), target_yaw))
-        error = frame_task.compute_error(configuration)
-        jacobian = frame_task.compute_jacobian(configuration)
+        model, data, site = self._model, self._data, self._site
+        # mink's Configuration.update (the IK model has no equality constraints), then what its FrameTask's
+        # compute_error and compute_jacobian do, in the same calls of mink's compiled Lie-group operations,
+        # reading the TCP pose once rather than twice and writing the target pose into one array in place
+        # rather than building and copying an SE3; with the bounds below, 96 -> 78 us inside a step (AMD EPYC),
+        # the same bits (benchmarks/trajectory_digest.py).
+        data.qpos = measured_arm_qpos
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        target = self._target
+        target[:] = downward_pose(self.workspace.clip(*target_position), target_yaw)
+        xmat = data.site_xmat[site]
+        tcp = _lie.xmat_xpos_to_wxyz_xyz(xmat, data.site_xpos[site])
+        error = _lie.se3_rminus(target, tcp)
+        jacobian = self._site_jacobian
+        mujoco.mj_jacSite(model, data, jacobian[:3], jacobian[3:], site)
+        body_jacobian = _lie.se3_rotation_adjoint_from_xmat(xmat) @ jacobian
+        # The frame task's Jacobian is -jlog(T_tb) @ body_jacobian; negating is exact in floating point, so the
+        # weighted Jacobian (cost times it) is the negated cost times jlog(T_tb) @ body_jacobian, to the bit.
+        log_jacobian = _lie.se3_jlog(_lie.se3_inverse_multiply(target, tcp)) @ body_jacobian
         # mink's Task._assemble_qp: weighted residual, Gauss-Newton Hessian with Levenberg-Marquardt damping.
         weighted_error = self._negative_cost * error
-        weighted_jacobian = self._cost_column * jacobian
-        mu = frame_task.lm_damping * float(weighted_error @ weighted_error)
+        weighted_jacobian = self._negative_cost_column * log_jacobian
+        mu = self._lm_damping * float(weighted_error @ weighted_error)
         hessian = weighted_jacobian.T @ weighted_jacobian
         diagonal = hessian.reshape(-1)[:: hessian.shape[0] + 1]  # a view: matmul's result is C-contiguous
         if mu > 0.0:
@@ -173,12 +196,17 @@ class EndEffectorController:
         diagonal += _DAMPING
         posture_error = measured_arm_qpos - self._posture_task.target_q
         gradient = self._posture_diagonal * posture_error - weighted_error @ weighted_jacobian
-        bounds = _LIMIT_GAIN * (self._limits - measured_arm_qpos)  # measured_arm_qpos: configuration.q's values
-        np.maximum(bounds, self._step_floor, out=bounds)
-        np.minimum(bounds, self._step_ceiling, out=bounds)
-        lower, upper = bounds
-        np.maximum(upper, lower, out=upper)  # a joint already past its limit may stay there, not go further
-        step, _, exitflag, _ = daqp.solve(hessian, gradient, self._no_rows, upper, lower, self._sense)
+        # mink.ConfigurationLimit's and mink.VelocityLimit's boxes, intersected, in Python floats: the values of
+        # NumPy's elementwise operations, without five NumPy calls.
+        lower, upper = [], []
+        for q, low, high, max_step in zip(measured_arm_qpos.tolist(), *self._limits, strict=True):
+            bound = max(_LIMIT_GAIN * (low - q), -max_step)
+            lower.append(bound)
+            # a joint already past its limit may stay there, not go further
+            upper.append(max(min(_LIMIT_GAIN * (high - q), max_step), bound))
+        step, _, exitflag, _ = daqp.solve(
+            hessian, gradient, self._no_rows, np.array(upper), np.array(lower), self._sense
+        )
         if exitflag <= 0:
             raise RuntimeError(f"the IK problem has no solution (daqp exit flag {exitflag})")
         return step / self.control_dt
