@@ -776,31 +776,48 @@ def _held(entries: Sequence[Entry], run: RunDir) -> bool:
 
 
 def reproduce(
-    board: Path, specs: Sequence[str], runs_root: Path, jobs: int, device: str, allow_dirty: bool
+    board: Path,
+    specs: Sequence[str],
+    runs_root: Path,
+    executor: argparse.Namespace,
+    allow_dirty: bool,
+    seeds: Sequence[int] | None = None,
 ) -> None:
-    """Train (or resume, or reuse) every seed of every spec, ``jobs`` trainings at a time, then add each spec's
-    runs as an entry (a seed already in that entry is not added again; reproducing a stale entry's spec on
-    today's dynamics starts a new entry beside it).
+    """Train (or resume, or reuse) every seed of every spec, or only ``seeds`` of each (every one must be among
+    each spec's seeds), then add each spec's runs as an entry (a seed already in that entry is not added
+    again; reproducing a stale entry's spec on today's dynamics starts a new entry beside it). ``seeds`` is how
+    an entry is completed over several sittings: the seeds it lacks, a few at a time.
 
     Trainings are ordered seed by seed across specs (first seed of every spec, then the second, ...), so that
     an interrupted reproduction leaves comparable partial results for every spec. They run as ``ppb sweep``'s
-    do (:func:`baselines.sweep.run_local`: one thread each, output in ``<run dir>.log``, stopped with this
-    process), and the same command again resumes them."""
+    do, with its executor flags in ``executor`` (:func:`baselines.sweep.add_executor_arguments`: here one
+    thread each, output in ``<run dir>.log``, stopped with this process; or Ray Tune trials on a cluster), and
+    the same command again resumes them."""
     from baselines import sweep
 
+    sweep.check_executor(executor)
     loaded = [load_spec(board, name) for name in specs]
+    if seeds is not None:
+        for name, spec in loaded:
+            if missing := [seed for seed in seeds if seed not in spec["seeds"]]:
+                raise UserError(
+                    f"spec {name} has no seed {', '.join(map(str, missing))} (its seeds: "
+                    f"{', '.join(map(str, spec['seeds']))})"
+                )
+        loaded = [(name, {**spec, "seeds": [s for s in spec["seeds"] if s in seeds]}) for name, spec in loaded]
     runs = [
         _spec_run(spec, seed, _seed_dir(runs_root, name, seed))
-        for seeds in zip_longest(*(spec["seeds"] for _, spec in loaded))  # the n-th seed of every spec
-        for (name, spec), seed in zip(loaded, seeds, strict=True)
+        for seeds_now in zip_longest(*(spec["seeds"] for _, spec in loaded))  # the n-th seed of every spec
+        for (name, spec), seed in zip(loaded, seeds_now, strict=True)
         if seed is not None
     ]
     todo = [run for run in runs if run.state != "done"]
     if todo:
-        print(f"{len(todo)} runs to train, {jobs} at a time (each logs to <run dir>.log):", flush=True)
+        jobs = "Ray Tune trials" if executor.executor == "ray" else f"{sweep.jobs_at_once(executor)} at a time"
+        print(f"{len(todo)} runs to train, {jobs} (each logs to <run dir>.log):", flush=True)
         print("\n".join(f"  {run.path}" for run in todo), flush=True)
     progress = sweep.Progress(todo, len(runs) - len(todo), 0, label="reproduce")
-    failed = sweep.run_local(todo, jobs, device, progress) if todo else {}
+    failed = sweep.train_runs(todo, executor, runs_root, progress) if todo else {}
     if failed:
         raise UserError("training failed for " + ", ".join(f"{path} ({why})" for path, why in failed.items()))
     entries, _ = read_entries(board / "evidence")
@@ -819,7 +836,10 @@ def reproduce(
 def _command(args: argparse.Namespace) -> int:
     board = Path(args.dir)
     if args.command == "reproduce":
-        reproduce(board, args.specs, Path(args.runs_root), args.jobs, args.device, args.allow_dirty)
+        from baselines.sweep import parse_seeds
+
+        seeds = parse_seeds(args.seeds) if args.seeds else None
+        reproduce(board, args.specs, Path(args.runs_root), args, args.allow_dirty, seeds)
     elif args.command == "add":
         entry = add_runs(board, [RunDir(path) for path in args.run_dirs], args.spec, args.level, args.allow_dirty)
         print(f"added to {entry.name}: seeds {' '.join(str(doc['config']['seed']) for doc in entry.seeds)}")
@@ -845,7 +865,7 @@ def _command(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from baselines.commands.plot import add_figure_arguments
-    from panda_precision_bench.arguments import positive_int
+    from baselines.sweep import add_executor_arguments
 
     parser = argparse.ArgumentParser(prog="python -m baselines.leaderboard", description=__doc__.splitlines()[0])
     parser.add_argument("--dir", default="leaderboard", help="leaderboard directory (default ./leaderboard)")
@@ -853,9 +873,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep = commands.add_parser("reproduce", help="train the seeds of specs, then add their entries")
     rep.add_argument("specs", nargs="+", metavar="SPEC", help="spec file, or name of one in DIR/specs")
     rep.add_argument("--runs-root", default="runs/leaderboard", help="where run directories go")
-    rep.add_argument("--jobs", type=positive_int, default=1, help="trainings run at the same time (default 1)")
-    rep.add_argument("--device", default="auto", help="torch device for training (default auto)")
+    rep.add_argument(
+        "--seeds", help="train only these of each spec's seeds, a range 0-2 or a list 1,2 (default: all of them)"
+    )
     rep.add_argument("--allow-dirty", action="store_true", help="accept runs from a dirty or unknown commit")
+    add_executor_arguments(rep)
     add = commands.add_parser("add", help="add finished runs (one configuration, one or more seeds)")
     add.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     add.add_argument("--spec", default="", help="name of the spec the runs follow, checked field by field")

@@ -648,7 +648,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--dry-run", action="store_true", help="print the runs, their states and the cost; train none"
     )
-    parser.add_argument("--device", default="auto", help="torch device of the trainings (default auto)")
     parser.add_argument(
         "--backend",
         choices=BACKENDS,
@@ -667,6 +666,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"network initialisation of the runs, passed to ppb train (default: ppb train's, "
         f"{DEFAULT_NETWORK_INIT}; a run already trained with another fails)",
     )
+    add_executor_arguments(parser)
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the flags of where and how many trainings run (``--device``, ``--executor``, ``--jobs`` and the Ray
+    executor's) to ``parser``: ``ppb sweep``'s, shared with the leaderboard's ``reproduce``."""
+    parser.add_argument("--device", default="auto", help="torch device of the trainings (default auto)")
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local (default) or ray")
     parser.add_argument(
         "--jobs",
@@ -718,24 +724,36 @@ def report(runs: Sequence[Run], failed: dict[Path, str]) -> int:
 
 def _sweep(args: argparse.Namespace) -> int:
     grid = load_grid(grid_values(args))
-    if args.address and args.num_cpus:
-        raise UserError("--num-cpus sizes a local Ray instance; a cluster given by --address has its own")
-    if args.executor == "ray" and not args.dry_run:
-        import_ray()  # fail before training anything
+    check_executor(args, training=not args.dry_run)
     out = Path(args.out)
     runs = plan(grid, out, train_settings(args))
     if args.dry_run:
-        print_plan(runs, grid, _parallel(args), new_run_settings(train_settings(args)))
+        print_plan(runs, grid, jobs_at_once(args), new_run_settings(train_settings(args)))
         return 0
     failed = {run.path: run.problem for run in runs if run.state == "conflict"}
     todo = [run for run in runs if run.state in ("new", "resume")]
     progress = Progress(todo, sum(run.state == "done" for run in runs), len(failed))
     progress.update(0, 0, 0)
-    if todo and args.executor == "ray":
-        failed.update(run_ray(todo, args, out, progress))
-    elif todo:
-        failed.update(run_local(todo, _parallel(args), args.device, progress))
+    if todo:
+        failed.update(train_runs(todo, args, out, progress))
     return report(runs, failed)
+
+
+def check_executor(args: argparse.Namespace, training: bool = True) -> None:
+    """:class:`UserError` for executor flags that contradict each other, or for the Ray executor without Ray
+    Tune installed where ``training``: before anything is trained."""
+    if args.address and args.num_cpus:
+        raise UserError("--num-cpus sizes a local Ray instance; a cluster given by --address has its own")
+    if args.executor == "ray" and training:
+        import_ray()
+
+
+def train_runs(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: Progress) -> dict[Path, str]:
+    """Train ``todo`` with the executor of ``args`` (:func:`add_executor_arguments`; Ray Tune keeps its records
+    under ``out``); ``{path: problem}`` of the failed runs."""
+    if args.executor == "ray":
+        return run_ray(todo, args, out, progress)
+    return run_local(todo, jobs_at_once(args), args.device, progress)
 
 
 def train_settings(args: argparse.Namespace) -> dict[str, str]:
@@ -743,7 +761,7 @@ def train_settings(args: argparse.Namespace) -> dict[str, str]:
     return {name: getattr(args, name) for name in SETTINGS if getattr(args, name) is not None}
 
 
-def _parallel(args: argparse.Namespace) -> int:
+def jobs_at_once(args: argparse.Namespace) -> int:
     """Trainings at a time: ``--jobs``, else one per CPU (per ``--cpus-per-trial`` CPUs with Ray)."""
     if args.jobs:
         return args.jobs

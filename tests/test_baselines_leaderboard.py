@@ -476,15 +476,24 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     assert "eval_episodes 2 (spec: 3)" in capsys.readouterr().err
 
 
-def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
+def _reach_specs(tmp_path: Path, **specs: dict) -> Path:
+    """A leaderboard directory under ``tmp_path`` with short PandaReach-v0 specs, each name's fields over
+    common ones."""
     board = tmp_path / "board"
     (board / "specs").mkdir(parents=True)
     base = {"env_id": "PandaReach-v0", "strategy": "future", "preset": "small", "distance_threshold": 0.05,
             "timesteps": 1100}  # fmt: skip
-    (board / "specs" / "a.json").write_text(json.dumps({**base, "seeds": [0, 1], "matmul_dtype": "bfloat16"}))
-    (board / "specs" / "b.json").write_text(json.dumps({**base, "seeds": [0], "backend": "sb3"}))
+    for name, fields in specs.items():
+        (board / "specs" / f"{name}.json").write_text(json.dumps({**base, **fields}))
+    return board
+
+
+def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = _reach_specs(
+        tmp_path, a={"seeds": [0, 1], "matmul_dtype": "bfloat16"}, b={"seeds": [0], "backend": "sb3"}
+    )
     started = []
 
     def run_local(todo: list, jobs: int, device: str, progress: sweep.Progress) -> dict:
@@ -507,6 +516,46 @@ def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
     assert started[1].settings == {"backend": "sb3", "matmul_dtype": "float32", "network_init": "torch"}
     flags = started[1].train_args() + sweep.settings_flags(started[1].settings)
     assert flags[flags.index("--backend") + 1] == "sb3" and flags[flags.index("--seed") + 1] == "0"
+
+
+def test_reproduce_trains_only_the_seeds_asked_for_and_with_the_ray_executor_on_ray(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Completing an entry over several sittings: --seeds picks the seeds it lacks; the sweep's executor flags
+    # send the trainings to a Ray cluster instead of this machine.
+    board = _reach_specs(tmp_path, a={"seeds": [0, 1, 2]}, b={"seeds": [0, 1, 2, 3]})
+    calls = []
+
+    def fake_executor(name: str):
+        def train(todo: list, *args: object) -> dict:
+            calls.append((name, [(run.path.parent.name, run.config.seed) for run in todo], args))
+            return {todo[0].path: "exit code 1, log x"}  # stop before adding anything
+
+        return train
+
+    monkeypatch.setattr(sweep, "run_local", fake_executor("local"))
+    monkeypatch.setattr(sweep, "run_ray", fake_executor("ray"))
+    monkeypatch.setattr(sweep, "import_ray", lambda: (None, None))
+    argv = ["--dir", str(board), "reproduce", "a", "b", "--runs-root", str(tmp_path / "runs")]
+    assert leaderboard.main([*argv, "--seeds", "1-2", "--jobs", "2"]) == 2
+    (name, trained, (jobs, device, _)) = calls.pop()
+    assert (name, trained, jobs, device) == ("local", [("a", 1), ("b", 1), ("a", 2), ("b", 2)], 2, "auto")
+    assert "4 runs to train, 2 at a time" in capsys.readouterr().out
+
+    assert leaderboard.main([*argv, "--seeds", "2", "--executor", "ray", "--address", "auto", "--gpus-per-trial",
+                             "0.25"]) == 2  # fmt: skip
+    (name, trained, (executor, runs_root, _)) = calls.pop()
+    assert (name, trained, runs_root) == ("ray", [("a", 2), ("b", 2)], tmp_path / "runs")
+    assert (executor.address, executor.gpus_per_trial) == ("auto", 0.25)
+    assert "2 runs to train, Ray Tune trials" in capsys.readouterr().out
+
+    assert leaderboard.main([*argv, "--seeds", "2-3"]) == 2  # a seed one spec lacks: nothing is trained
+    assert "spec a has no seed 3 (its seeds: 0, 1, 2)" in capsys.readouterr().err
+    assert leaderboard.main([*argv, "--seeds", "2-1"]) == 2
+    assert "range '2-1' is empty" in capsys.readouterr().err
+    assert leaderboard.main([*argv, "--address", "auto", "--num-cpus", "2", "--executor", "ray"]) == 2
+    assert "--num-cpus sizes a local Ray instance" in capsys.readouterr().err
+    assert not calls
 
 
 def test_the_figures_legend_counts_one_seed_in_the_singular() -> None:
