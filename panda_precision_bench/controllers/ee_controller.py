@@ -132,7 +132,7 @@ class EndEffectorController:
             raise RuntimeError("the posture task's Hessian is not diagonal: does the IK model have a free joint?")
         # mink.ConfigurationLimit's bounds (its default gain: approach a joint limit by at most 95% of the
         # remaining range per step) and mink.VelocityLimit's, as boxes on the displacement over control_dt:
-        # per joint, the lower and upper limit and the largest step.
+        # three lists over the joints, of lower limits, upper limits and largest steps.
         max_step = control_dt * np.array([joint_velocity_limits()[model.joint(j).name] for j in range(model.njnt)])
         self._limits = (*model.jnt_range.T.tolist(), max_step.tolist())
         self._no_rows = np.zeros((0, model.nv))
