@@ -7,6 +7,7 @@ Commands::
     python -m baselines.leaderboard render       # regenerate results.csv, README.md and the figures
     python -m baselines.leaderboard reproduce SPEC [SPEC ...] [--jobs 2]   # train every seed, then add
     python -m baselines.leaderboard plot ENTRY [ENTRY ...] --out FIG.png  # chosen entries on one panel
+    python -m baselines.leaderboard seeds ENTRY [ENTRY ...] [--every 10000]  # their seeds, a Markdown table
 
 ``leaderboard/evidence/`` holds one directory per entry with a seed file per run (:mod:`baselines.evidence`);
 ``results.csv``, ``README.md`` and ``figures/`` are generated from the evidence alone. An entry is one
@@ -448,22 +449,41 @@ _PLOT_PARTS = {
 }
 
 
+def chosen_entries(board: Path, names: Sequence[str]) -> list[Entry]:
+    """The entries ``names`` name, in their order: entry directory names (or paths to them) in
+    ``board/evidence``, or names of the spec an entry was added under (a spec with several entries, of other
+    dynamics say, is an error listing them, to be named one by one)."""
+    entries, problems = read_entries(board / "evidence")
+    _refuse_problems(problems)
+    by_name = {entry.name: entry for entry in entries}
+    by_spec = defaultdict(list)
+    for entry in entries:
+        by_spec[entry.spec].append(entry.name)
+    wanted, unknown = [], []
+    for name in names:
+        name = Path(name).name
+        if name in by_name:
+            wanted.append(name)
+        elif len(by_spec.get(name, ())) == 1:
+            wanted.append(by_spec[name][0])
+        elif name in by_spec:
+            raise UserError(f"spec {name} has {len(by_spec[name])} entries, name one: {', '.join(by_spec[name])}")
+        else:
+            unknown.append(name)
+    if unknown:
+        raise UserError(f"no such entries or specs in {board / 'evidence'}: {', '.join(unknown)}")
+    if len(set(wanted)) != len(wanted):
+        raise UserError(f"entries named twice: {', '.join(sorted({n for n in wanted if wanted.count(n) > 1}))}")
+    return [by_name[name] for name in wanted]
+
+
 def plot_entries(board: Path, names: Sequence[str], out: Path, metric: str = "success_rate") -> None:
     """One panel of the named entries' learning curves (seed mean ± 1 std, from the evidence), for comparisons
     that the rendered figures keep apart (backends, dynamics, presets). ``names`` are entry directory names
     (or paths to them); the title holds what the entries share, each label the strategy and what differs."""
     from baselines.plotting import plot_curve_panel, seeds_label
 
-    entries, problems = read_entries(board / "evidence")
-    _refuse_problems(problems)
-    by_name = {entry.name: entry for entry in entries}
-    wanted = [Path(name).name for name in names]
-    unknown = [name for name in wanted if name not in by_name]
-    if unknown:
-        raise UserError(f"no such entries in {board / 'evidence'}: {', '.join(unknown)}")
-    if len(set(wanted)) != len(wanted):
-        raise UserError(f"entries named twice: {', '.join(sorted({n for n in wanted if wanted.count(n) > 1}))}")
-    chosen = [by_name[name] for name in wanted]
+    chosen = chosen_entries(board, names)
     texts = [{part: text(entry.key) for part, text in _PLOT_PARTS.items()} for entry in chosen]
     shared = [part for part in _PLOT_PARTS if len({t[part] for t in texts}) == 1]
     lines = {}
@@ -857,6 +877,11 @@ def _command(args: argparse.Namespace) -> int:
         plot_entries(board, args.entries, Path(args.out), args.metric)
         print(f"wrote {args.out}")
         return 0
+    elif args.command == "seeds":
+        from baselines.seed_table import seed_table
+
+        print(seed_table(chosen_entries(board, args.entries), args.every), end="")
+        return 0
     else:
         render_outputs(board)
     print(f"updated {board / 'results.csv'}, {board / 'README.md'} and {board / 'figures'}")
@@ -894,8 +919,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     plot = commands.add_parser(
         "plot", help="one figure of chosen entries' learning curves (across backends, dynamics, presets)"
     )
-    plot.add_argument("entries", nargs="+", metavar="ENTRY", help="entry directory name (or path) in DIR/evidence")
+    entry_help = "entry directory name (or path) in DIR/evidence, or the name of the spec it was added under"
+    plot.add_argument("entries", nargs="+", metavar="ENTRY", help=entry_help)
     add_figure_arguments(plot)
+    seeds = commands.add_parser(
+        "seeds", help="chosen entries seed by seed, as a Markdown table (the README's result tables)"
+    )
+    seeds.add_argument("entries", nargs="+", metavar="ENTRY", help=entry_help)
+    seeds.add_argument(
+        "--every", type=int, help="success rate every this many env steps (default: every evaluation)"
+    )
     return run_command(_command, parser.parse_args(argv))
 
 

@@ -288,7 +288,7 @@ def test_plot_puts_chosen_entries_on_one_panel_labelled_by_what_differs(
 
     capsys.readouterr()
     assert leaderboard.main(["--dir", str(board), "plot", names[0], "no_such_entry", "--out", str(out)]) == 2
-    assert "no such entries in" in capsys.readouterr().err
+    assert "no such entries or specs in" in capsys.readouterr().err
     assert leaderboard.main(["--dir", str(board), "plot", names[0], names[0], "--out", str(out)]) == 2
     assert f"entries named twice: {names[0]}" in capsys.readouterr().err
 
@@ -300,6 +300,66 @@ def test_plot_writes_the_figure(trained: Path, tmp_path: Path) -> None:
     out = tmp_path / "figure.png"
     assert leaderboard.main(["--dir", str(board), "plot", name, "--out", str(out)]) == 0
     assert out.read_bytes().startswith(b"\x89PNG")
+
+
+def test_seeds_tabulates_each_seed_of_the_chosen_entries_from_their_evidence(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from baselines.seed_table import seed_table
+
+    board = _reach_specs(tmp_path, reach={"seeds": [0, 1], "timesteps": 400, "eval_freq": 200, "eval_episodes": 3})
+    runs = [_copy(trained, f"seed{seed}", tmp_path) for seed in (1, 0)]
+    _resumed(runs[1], 200, commit="fedcba9876543210")
+    assert _add(board, *(str(run.path) for run in runs), "--spec", "reach") == 0
+    (name,) = (path.name for path in (board / "evidence").iterdir())
+
+    # The table's numbers, on evidence whose success rates are set here (400 steps learn nothing).
+    (entry,) = leaderboard.chosen_entries(board, ["reach"])
+    docs = copy.deepcopy(entry.seeds)
+    for doc, (rates, final) in zip(docs, (([0.1, 0.95, 0.5], 0.3), ([0.0, 0.4, 0.4], 0.25)), strict=True):
+        for evaluation, rate in zip(doc["evaluations"], rates, strict=True):
+            evaluation["success_rate"] = rate
+        doc["evaluations"][-1]["final_success_rate"] = final
+        doc["provenance"]["wall_time_s"] = 5400.0
+    edited = leaderboard.Entry(entry.name, docs, entry.spec, 0.9)
+    header, rule, *rows = seed_table([edited]).splitlines()
+    assert header.startswith(
+        "| strategy | seed | success, every 200 steps (200 to 400) | max success | first at 0.9 "
+    )
+    assert rule == "|---|---|---|---|---|---|---|---|"
+    assert rows == [
+        "| `future` | 0 | 0.95, 0.50 | 0.95 at 200 | 200 | 0.30 | 1.50 | 0123456 fedcba9 |",
+        "| `future` | 1 | 0.40, 0.40 | 0.40 at 200 | never | 0.25 | 1.50 | 0123456 |",
+    ]
+    assert seed_table([edited], every=400).splitlines()[2] == (
+        "| `future` | 0 | 0.50 | 0.95 at 200 | 200 | 0.30 | 1.50 | 0123456 fedcba9 |")  # fmt: skip
+    for every, message in ((300, "no multiple of .* evaluation frequency \\(200\\)"),
+                           (0, "--every must be a positive"), (800, "no evaluation after step 0")):  # fmt: skip
+        with pytest.raises(UserError, match=message):
+            seed_table([edited], every=every)
+
+    # The command: by spec or entry name, the same table; entries evaluated at other steps stay apart.
+    capsys.readouterr()  # what `add` printed
+    assert leaderboard.main(["--dir", str(board), "seeds", "reach"]) == 0
+    by_spec = capsys.readouterr().out
+    assert leaderboard.main(["--dir", str(board), "seeds", str(board / "evidence" / name)]) == 0
+    assert capsys.readouterr().out == by_spec == seed_table([entry])
+    late = copy.deepcopy(entry.seeds)
+    for doc in late:
+        for evaluation in doc["evaluations"]:
+            evaluation["timesteps"] += 1000
+    with pytest.raises(UserError, match="evaluated at different steps"):
+        seed_table([entry, leaderboard.Entry("late", late, "", 0.9)])
+    other = _copy(trained, "other_protocol", tmp_path)
+    assert _add(board, str(other.path)) == 0
+    other_name = next(path.name for path in (board / "evidence").iterdir() if path.name != name)
+    # As if added under the same spec on other dynamics, say: naming the spec is then ambiguous.
+    other_entry = {"spec": "reach", "success_level": 0.9}
+    (board / "evidence" / other_name / "entry.json").write_text(json.dumps(other_entry))
+    assert leaderboard.main(["--dir", str(board), "seeds", "reach"]) == 2
+    assert f"spec reach has 2 entries, name one: {min(name, other_name)}" in capsys.readouterr().err
+    assert leaderboard.main(["--dir", str(board), "seeds", "nothing"]) == 2
+    assert "no such entries or specs in" in capsys.readouterr().err
 
 
 def test_evidence_without_run_settings_reads_as_it_was_made(trained: Path, tmp_path: Path) -> None:
