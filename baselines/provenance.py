@@ -8,7 +8,7 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["dynamics", "git_commit", "hardware", "package_versions", "utc_now"]
+__all__ = ["cpu_model", "dynamics", "git_commit", "hardware", "package_versions", "utc_now"]
 
 _PACKAGES = (
     "panda-precision-bench",
@@ -47,22 +47,25 @@ def dynamics(env_id: str) -> dict[str, object]:
         env.close()
 
 
+def cpu_model() -> str:
+    """The CPU's model name (Linux ``/proc/cpuinfo``), else what :mod:`platform` says, else ``"unknown"``."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text(errors="replace").splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown"
+
+
 def hardware() -> dict[str, object]:
     """The machine a run trains on: CPU model, core count, torch's thread count and the platform."""
     import os
 
     import torch
 
-    cpu = platform.processor() or "unknown"
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.exists():
-        for line in cpuinfo.read_text(errors="replace").splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
     gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
     return {
-        "cpu": cpu,
+        "cpu": cpu_model(),
         "cores": os.cpu_count(),
         "torch_threads": torch.get_num_threads(),
         "gpu": gpu,

@@ -21,7 +21,8 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
@@ -63,17 +64,32 @@ def _model_arrays(model: mujoco.MjModel) -> list[tuple[str, np.ndarray]]:
     return arrays
 
 
-def dynamics_fingerprint(env: PandaGoalEnv) -> str:
-    """The dynamics fingerprint of ``env`` (16 hex digits). ``env`` itself is left as it was: the resets run
-    on a copy."""
+@dataclass(frozen=True)
+class Component:
+    """One input of the fingerprint: ``data`` is exactly what is hashed for it, ``value`` what it was made
+    from (an array, or a dict of settings)."""
+
+    label: str
+    data: bytes
+    value: np.ndarray | dict[str, Any]
+
+
+def fingerprint_components(env: PandaGoalEnv) -> list[Component]:
+    """The inputs of ``env``'s fingerprint in hashing order, one per model array, controller or env setting
+    group and reset observation. ``env`` itself is left as it was: the resets run on a copy. Comparing two
+    installs' components (``benchmarks/fingerprint_parts.py``) says which input makes their fingerprints
+    differ."""
     from panda_precision_bench.env import STATE_READOUT_VERSION
 
     env = copy.deepcopy(env)
-    digest = hashlib.sha256()
+    components = []
 
-    def add(name: str, value) -> None:
-        digest.update(name.encode())
-        digest.update(_canonical(np.asarray(value)))
+    def add(label: str, value) -> None:
+        value = np.asarray(value)
+        components.append(Component(label, label.encode() + _canonical(value), value))
+
+    def add_json(label: str, value: dict[str, Any]) -> None:
+        components.append(Component(label, json.dumps(value, sort_keys=True).encode(), value))
 
     add("version", FINGERPRINT_VERSION)
     for name, array in _model_arrays(env.model):
@@ -81,7 +97,7 @@ def dynamics_fingerprint(env: PandaGoalEnv) -> str:
     controller = env.controller
     add("control_dt", controller.control_dt)
     add("workspace", [controller.workspace.low, controller.workspace.high])
-    digest.update(json.dumps(controller.parameters(), sort_keys=True).encode())
+    add_json("controller", controller.parameters())
     settings = {
         "task": type(env.task).__qualname__,
         "max_step_size": env.max_step_size,
@@ -93,9 +109,18 @@ def dynamics_fingerprint(env: PandaGoalEnv) -> str:
         "terminate_on_success": env.terminate_on_success,
         "state_readout_version": STATE_READOUT_VERSION,
     }
-    digest.update(json.dumps(settings, sort_keys=True).encode())
+    add_json("settings", settings)
     for seed in _RESET_SEEDS:
         observation, _ = env.reset(seed=seed)
         for key in sorted(observation):
             add(f"reset{seed}.{key}", observation[key])
+    return components
+
+
+def dynamics_fingerprint(env: PandaGoalEnv) -> str:
+    """The dynamics fingerprint of ``env`` (16 hex digits): SHA-256 over its components' data, in order.
+    ``env`` itself is left as it was."""
+    digest = hashlib.sha256()
+    for component in fingerprint_components(env):
+        digest.update(component.data)
     return digest.hexdigest()[:16]

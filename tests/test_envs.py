@@ -2,6 +2,7 @@
 thresholds and clear errors on bad input."""
 
 import copy
+import hashlib
 import pickle
 import subprocess
 import sys
@@ -347,6 +348,21 @@ def test_dynamics_fingerprint_tells_dynamics_apart_and_ignores_thresholds():
     env = gym.make("PandaPush-v0").unwrapped
     env.model.geom_friction[:, 0] *= 1.01  # a model change alone
     assert env.dynamics_fingerprint != fingerprint
+
+
+def test_fingerprint_components_say_which_input_changed():
+    # benchmarks/fingerprint_parts.py tells two machines' fingerprints apart by their components: a change of
+    # one model array shows in that component alone, and the fingerprint is the hash of all of them in order
+    from panda_precision_bench.fingerprint import fingerprint_components
+
+    env = gym.make("PandaPush-v0").unwrapped
+    before = fingerprint_components(env)
+    labels = [component.label for component in before]
+    assert len(set(labels)) == len(labels) and "reset4.observation" in labels and "controller" in labels
+    env.model.geom_friction[:, 0] *= 1.01
+    after = fingerprint_components(env)
+    assert [a.label for a, b in zip(before, after, strict=True) if a.data != b.data] == ["geom_friction"]
+    assert hashlib.sha256(b"".join(c.data for c in after)).hexdigest()[:16] == env.dynamics_fingerprint
 
 
 def test_computing_the_fingerprint_leaves_the_env_as_it_was():
