@@ -29,7 +29,7 @@ import panda_precision_bench  # noqa: F401  (registers the environments)
 from baselines.provenance import cpu_model, package_versions
 from baselines.rundir import atomic_write_text
 from panda_precision_bench.arguments import positive_int
-from panda_precision_bench.fingerprint import Component, fingerprint_components
+from panda_precision_bench.fingerprint import Component, fingerprint_components, fingerprint_of
 from panda_precision_bench.registry import TASKS
 
 # What the dynamics depend on, of the versions a run records.
@@ -48,9 +48,9 @@ def describe(component: Component, max_values: int) -> dict[str, Any]:
 
 def env_parts(env_id: str, max_values: int) -> dict[str, Any]:
     """``env_id``'s fingerprint and its components, by label."""
-    env = gym.make(env_id).unwrapped
-    parts = {c.label: describe(c, max_values) for c in fingerprint_components(env)}
-    return {"fingerprint": env.dynamics_fingerprint, "parts": parts}
+    components = fingerprint_components(gym.make(env_id).unwrapped)
+    parts = {c.label: describe(c, max_values) for c in components}
+    return {"fingerprint": fingerprint_of(components), "parts": parts}
 
 
 def differences(here: dict[str, Any], there: dict[str, Any]) -> list[str]:

@@ -117,10 +117,15 @@ def fingerprint_components(env: PandaGoalEnv) -> list[Component]:
     return components
 
 
-def dynamics_fingerprint(env: PandaGoalEnv) -> str:
-    """The dynamics fingerprint of ``env`` (16 hex digits): SHA-256 over its components' data, in order.
-    ``env`` itself is left as it was."""
+def fingerprint_of(components: list[Component]) -> str:
+    """The fingerprint (16 hex digits) of components from :func:`fingerprint_components`: SHA-256 over their
+    data, in order."""
     digest = hashlib.sha256()
-    for component in fingerprint_components(env):
+    for component in components:
         digest.update(component.data)
     return digest.hexdigest()[:16]
+
+
+def dynamics_fingerprint(env: PandaGoalEnv) -> str:
+    """The dynamics fingerprint of ``env`` (16 hex digits). ``env`` itself is left as it was."""
+    return fingerprint_of(fingerprint_components(env))
