@@ -42,6 +42,7 @@ from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, MAX_EVAL_ENVS
 from baselines.run_settings import SETTINGS, recorded_settings, settings_label, settings_problems
 from baselines.rundir import RunConfig, RunDir, atomic_write_json
+from panda_precision_bench.fingerprint import current_fingerprint
 from panda_precision_bench.precision import positive_number_problem
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "entry_name",
     "evidence_from_run",
     "read_entries",
+    "regroup_entries",
     "run_commits",
     "write_entry",
 ]
@@ -332,10 +334,13 @@ def run_commits(provenance: dict[str, Any]) -> list[str]:
 
 
 def entry_key(doc: dict[str, Any]) -> dict[str, Any]:
-    """The fields that every seed of an entry shares and that name it."""
+    """The fields that every seed of an entry shares and that name it; the recorded dynamics fingerprint is
+    read in today's recipe (:func:`~panda_precision_bench.fingerprint.current_fingerprint`), so that seeds of
+    the same dynamics recorded on different CPUs under recipe 1 share an entry."""
     key = {name: doc["config"][name] for name in CONFIG_KEY}
     key["plugins"] = list(key["plugins"])
     provenance = {**doc["provenance"], **recorded_settings(doc["provenance"])}
+    provenance["dynamics_fingerprint"] = current_fingerprint(key["env_id"], provenance["dynamics_fingerprint"])
     return {**key, **{name: provenance[name] for name in PROVENANCE_KEY}}
 
 
@@ -406,7 +411,9 @@ def read_entries(evidence_dir: Path) -> tuple[list[Entry], list[str]]:
             if different:
                 problems.append(f"{directory}: seed {doc['config']['seed']} differs in {', '.join(different)}")
         if entry_name(keys[0]) != directory.name:
-            problems.append(f"{directory}: its seeds' configuration names the entry {entry_name(keys[0])}")
+            problems.append(
+                f"{directory}: its seeds' configuration names the entry {entry_name(keys[0])} (run `regroup`)"
+            )
         docs.sort(key=lambda doc: doc["config"]["seed"])
         allow_dirty = bool(meta.get("allow_dirty", False))
         entries.append(Entry(directory.name, tuple(docs), meta["spec"], float(level), allow_dirty))
@@ -424,3 +431,48 @@ def write_entry(
     meta = {"spec": spec, "success_level": success_level, **({"allow_dirty": True} if allow_dirty else {})}
     atomic_write_json(directory / "entry.json", meta)
     return directory
+
+
+def regroup_entries(evidence_dir: Path) -> list[tuple[Path, Path]]:
+    """Move every seed file whose configuration names another entry than its directory into that entry's
+    directory (after a change of how entries are named: a fingerprint recipe read through its bridge, say),
+    merging entries that now name the same one; emptied directories are removed. Returns the moves, as
+    ``(from, to)``. Refuses (:class:`UserError`, nothing moved) where a seed file would replace a different
+    one, or where merged entries disagree in their ``entry.json`` (spec, success level, allow_dirty)."""
+    moves: list[tuple[Path, Path]] = []
+    metas: dict[Path, tuple[Path, Any]] = {}
+    problems = []
+    for directory in sorted(path for path in evidence_dir.glob("*") if path.is_dir()):
+        meta_file = directory / "entry.json"
+        meta = _read_json(meta_file) if meta_file.exists() else None
+        for path in sorted(directory.glob("seed*.json")):
+            doc = _read_json(path)
+            found = check_evidence(doc, str(path))
+            if found:
+                problems += found
+                continue
+            target = evidence_dir / entry_name(entry_key(doc))
+            if target.name != directory.name:
+                moves.append((path, target / path.name))
+            known = metas.setdefault(target, (meta_file, meta))
+            if known[1] != meta:
+                problems.append(f"{meta_file} and {known[0]} disagree ({meta}, {known[1]}), both {target.name}")
+    sources = {source for source, _ in moves}
+    for source, destination in moves:
+        if destination.exists() and destination not in sources and destination.read_bytes() != source.read_bytes():
+            problems.append(f"{source}: would replace {destination}, which holds another run")
+    if len({destination for _, destination in moves}) < len(moves):
+        problems.append("two seed files would move to one path: " + ", ".join(str(d) for _, d in moves))
+    if problems:
+        raise UserError("nothing regrouped:\n  " + "\n  ".join(problems))
+    for source, destination in moves:
+        destination.parent.mkdir(exist_ok=True)
+        meta_file = destination.parent / "entry.json"
+        if not meta_file.exists():
+            atomic_write_json(meta_file, _read_json(source.parent / "entry.json"))
+        source.replace(destination)
+    for directory in {source.parent for source, _ in moves}:
+        if not any(directory.glob("seed*.json")):
+            (directory / "entry.json").unlink(missing_ok=True)
+            directory.rmdir()
+    return moves

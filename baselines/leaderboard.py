@@ -8,6 +8,7 @@ Commands::
     python -m baselines.leaderboard reproduce SPEC [SPEC ...] [--jobs 2]   # train every seed, then add
     python -m baselines.leaderboard plot ENTRY [ENTRY ...] --out FIG.png  # chosen entries on one panel
     python -m baselines.leaderboard seeds ENTRY [ENTRY ...] [--every 10000]  # their seeds, a Markdown table
+    python -m baselines.leaderboard regroup      # move seed files to the entries their configuration names
 
 ``leaderboard/evidence/`` holds one directory per entry with a seed file per run (:mod:`baselines.evidence`);
 ``results.csv``, ``README.md`` and ``figures/`` are generated from the evidence alone. An entry is one
@@ -47,12 +48,14 @@ from baselines.evidence import (
     entry_key,
     evidence_from_run,
     read_entries,
+    regroup_entries,
     run_commits,
     write_entry,
 )
 from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
 from baselines.run_settings import SETTINGS, new_run_settings, recorded_settings, settings_label, settings_problems
 from baselines.rundir import RunConfig, RunDir, atomic_write_text
+from panda_precision_bench.fingerprint import current_fingerprint
 from panda_precision_bench.precision import positive_number_problem
 
 if TYPE_CHECKING:
@@ -321,7 +324,9 @@ def render_readme(
         "evaluation. *Steps to level*: the first evaluated env-step count at which the seed-mean success rate",
         "reaches the level (`never` within the budget). *Protocol*: evaluation every N steps x episodes per",
         "evaluation; *dynamics*: the env's dynamics fingerprint and episode length (`verify` marks rows whose",
-        "fingerprint differs from today's envs as stale); *backend*: the training backend, with each run setting",
+        "fingerprint differs from today's envs as stale; a fingerprint recorded under recipe 1 is read in today's",
+        "recipe through `panda_precision_bench/fingerprint_bridge.json`); *backend*: the training backend, with",
+        "each run setting",
         "that is not a new run's default (`bfloat16` matrix products; `flaxinit`: sbx with flax's network",
         "initialisation instead of PyTorch's). Rows of different presets, protocols, backends, run settings or",
         "dynamics are different entries, and results of different presets are not comparable.",
@@ -759,10 +764,13 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
         f"{name} {recorded[name]!r} (spec: {spec[name]!r})" for name in SETTINGS if recorded[name] != spec[name]
     ]
     today = dynamics(spec["env_id"])
+    recorded_dynamics = {name: config_json.get(name) for name in today}
+    fingerprint = str(recorded_dynamics["dynamics_fingerprint"])
+    recorded_dynamics["dynamics_fingerprint"] = current_fingerprint(spec["env_id"], fingerprint)  # recipe 1 too
     different += [
         f"{name} {config_json.get(name)!r} (today's env: {value!r})"
         for name, value in today.items()
-        if config_json.get(name) != value
+        if recorded_dynamics[name] != value
     ]
     if different:
         raise UserError(f"{run.path} holds a different run ({'; '.join(different)}); move it away")
@@ -882,6 +890,14 @@ def _command(args: argparse.Namespace) -> int:
 
         print(seed_table(chosen_entries(board, args.entries), args.every), end="")
         return 0
+    elif args.command == "regroup":
+        moves = regroup_entries(board / "evidence")
+        for source, destination in moves:
+            print(f"{source} -> {destination.parent.name}/")
+        print(f"moved {len(moves)} seed files")
+        if not moves:
+            return 0
+        render_outputs(board)
     else:
         render_outputs(board)
     print(f"updated {board / 'results.csv'}, {board / 'README.md'} and {board / 'figures'}")
@@ -916,6 +932,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     commands.add_parser("verify", help="recompute every row from the evidence; exit 0 only if all agree")
     commands.add_parser("render", help="regenerate results.csv, README.md and figures/ from the evidence")
+    commands.add_parser(
+        "regroup",
+        help="move seed files into the entry directories their configuration names (merging entries), then "
+        "render; for evidence named by an earlier fingerprint recipe",
+    )
     plot = commands.add_parser(
         "plot", help="one figure of chosen entries' learning curves (across backends, dynamics, presets)"
     )

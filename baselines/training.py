@@ -53,6 +53,7 @@ from baselines.run_settings import (
 )
 from baselines.rundir import RunConfig, RunDir
 from baselines.strategies import get_strategy, load_plugins
+from panda_precision_bench.fingerprint import current_fingerprint
 
 __all__ = [
     "CORRUPT_FILE_ERRORS",
@@ -410,7 +411,7 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     config_json = run.read_config_json()
     recorded = config_json.get("dynamics_fingerprint")
     today = dynamics(config.env_id)["dynamics_fingerprint"]
-    if recorded != today:
+    if current_fingerprint(config.env_id, str(recorded)) != today:
         raise UserError(
             f"{run.path} was trained on {config.env_id} dynamics {recorded}, today's env has {today}: "
             "resuming would mix two dynamics in one run; start a new run"

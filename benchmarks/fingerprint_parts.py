@@ -29,11 +29,8 @@ import panda_precision_bench  # noqa: F401  (registers the environments)
 from baselines.provenance import cpu_model, package_versions
 from baselines.rundir import atomic_write_text
 from panda_precision_bench.arguments import positive_int
-from panda_precision_bench.fingerprint import Component, fingerprint_components, fingerprint_of
+from panda_precision_bench.fingerprint import DYNAMICS_PACKAGES, Component, fingerprint_components, fingerprint_of
 from panda_precision_bench.registry import TASKS
-
-# What the dynamics depend on, of the versions a run records.
-PACKAGES = ("mujoco", "mink", "daqp", "numpy", "gymnasium")
 
 
 def describe(component: Component, max_values: int) -> dict[str, Any]:
@@ -95,7 +92,7 @@ def main() -> None:
         print(f"against {args.against}: {reference.get('cpu')}, {reference.get('versions')}")
     saved = {
         "cpu": cpu_model(),
-        "versions": {name: value for name, value in package_versions().items() if name in PACKAGES},
+        "versions": {name: value for name, value in package_versions().items() if name in DYNAMICS_PACKAGES},
         "envs": {
             env_id: env_parts(env_id, args.max_values) for env_id in tqdm(args.env or list(TASKS), desc="envs")
         },

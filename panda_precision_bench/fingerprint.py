@@ -3,8 +3,8 @@
 The fingerprint is a SHA-256 (first 16 hex digits) over everything that changes a seeded trajectory:
 
 * the compiled MuJoCo model, every numeric array and option (names and file paths left out, so that the
-  install location does not matter; floats rounded to 10 significant digits, so that the last bits of
-  compiled inertias do not either);
+  install location does not matter; floats rounded to 40 bits below each array's largest magnitude, so that
+  the last bits of compiled inertias and the noise of computed zeros do not either);
 * the controller's parameters: control period, workspace, task costs and damping, solver, joint limits;
 * the env's parameters: step sizes, substeps, gripper and yaw settings, reward type, termination, and the
   version of what a step reads from the state (``env.STATE_READOUT_VERSION``);
@@ -14,14 +14,23 @@ The fingerprint is a SHA-256 (first 16 hex digits) over everything that changes 
 
 Thresholds and the episode length are left out: they are the protocol, which a run records beside the
 fingerprint (the episode length lives in gymnasium's ``TimeLimit`` wrapper, outside the env).
+
+The rounding is exact binary arithmetic (``frexp``, ``ldexp``, ``rint``), never a math library call, so equal
+inputs give equal fingerprints on every CPU. Recipe version 1 rounded to 10 significant digits through
+``log10`` and ``10 **``, which NumPy computes with AVX-512 code on CPUs that have it: one fingerprint on an
+Intel Xeon, another on an AMD EPYC, for inputs equal to the bit. :func:`current_fingerprint` reads such
+earlier fingerprints through the committed bridge table (``fingerprint_bridge.json``, checked by
+``benchmarks/fingerprint_bridge.py``).
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -30,23 +39,30 @@ import numpy as np
 if TYPE_CHECKING:
     from panda_precision_bench.env import PandaGoalEnv
 
-#: Bump when the fingerprint's recipe changes (never for a change of the dynamics themselves).
-FINGERPRINT_VERSION = 1
+#: Bump when the fingerprint's recipe changes (never for a change of the dynamics themselves), and bridge
+#: the earlier recipe's fingerprints (``benchmarks/fingerprint_bridge.py``).
+FINGERPRINT_VERSION = 2
 _RESET_SEEDS = range(5)
-_SIGNIFICANT_DIGITS = 10
+#: Bits kept below each float array's largest magnitude: about 12 significant digits at that magnitude.
+_KEPT_BITS = 40
+BRIDGE_FILE = Path(__file__).with_name("fingerprint_bridge.json")
+#: The packages whose versions the dynamics depend on (of those a run records).
+DYNAMICS_PACKAGES = ("mujoco", "mink", "daqp", "numpy", "gymnasium")
 
 
 def _canonical(array: np.ndarray) -> bytes:
-    """Bytes of ``array`` with floats rounded to :data:`_SIGNIFICANT_DIGITS` (infinities kept apart)."""
+    """Bytes of ``array`` with floats rounded to multiples of ``2**(e - _KEPT_BITS)``, where ``2**e`` bounds
+    the array's largest finite magnitude (infinities and NaN kept apart). Exact operations only, so the bytes
+    do not depend on the CPU or on NumPy's SIMD code paths."""
     array = np.ascontiguousarray(array)
     if not np.issubdtype(array.dtype, np.floating):
         return array.tobytes()
     finite = np.isfinite(array)
     values = np.where(finite, array, 0.0).astype(np.float64)
-    magnitude = np.where(values == 0.0, 1.0, np.abs(values))
-    scale = 10.0 ** (np.floor(np.log10(magnitude)) - (_SIGNIFICANT_DIGITS - 1))
-    mantissa = np.round(values / scale).astype(np.int64)
-    return mantissa.tobytes() + scale.tobytes() + np.where(finite, 0, np.sign(array)).astype(np.int8).tobytes()
+    _, exponent = np.frexp(np.abs(values).max(initial=0.0))
+    multiples = np.rint(np.ldexp(values, _KEPT_BITS - int(exponent))).astype(np.int64)
+    markers = np.where(finite, 0, np.where(np.isnan(array), 2, np.sign(array))).astype(np.int8)
+    return multiples.tobytes() + np.int32(exponent).tobytes() + markers.tobytes()
 
 
 def _model_arrays(model: mujoco.MjModel) -> list[tuple[str, np.ndarray]]:
@@ -129,3 +145,18 @@ def fingerprint_of(components: list[Component]) -> str:
 def dynamics_fingerprint(env: PandaGoalEnv) -> str:
     """The dynamics fingerprint of ``env`` (16 hex digits). ``env`` itself is left as it was."""
     return fingerprint_of(fingerprint_components(env))
+
+
+@functools.cache
+def _bridge() -> dict[str, dict[str, Any]]:
+    return json.loads(BRIDGE_FILE.read_text(encoding="utf-8"))["envs"]
+
+
+def current_fingerprint(env_id: str, recorded: str) -> str:
+    """``recorded`` (a fingerprint some run recorded for ``env_id``) in today's recipe: an earlier recipe's
+    fingerprint that the bridge table lists becomes the fingerprint of the same inputs today; any other value
+    is returned as it is (today's recipe, or dynamics the table does not know)."""
+    bridged = _bridge().get(env_id)
+    if bridged is not None and recorded in bridged["earlier"]:
+        return bridged["fingerprint"]
+    return recorded

@@ -15,7 +15,14 @@ import pytest
 from baselines import leaderboard, sweep
 from baselines.commands import evaluate, train
 from baselines.errors import UserError
-from baselines.evidence import check_evidence, entry_key, entry_name, evidence_from_run, write_entry
+from baselines.evidence import (
+    check_evidence,
+    entry_key,
+    entry_name,
+    evidence_from_run,
+    regroup_entries,
+    write_entry,
+)
 from baselines.rundir import RunDir
 
 #: A tiny protocol: 400 steps (before learning starts, so each run takes seconds), 3 episodes every 200.
@@ -415,6 +422,51 @@ def test_verify_recomputes_every_row_and_marks_stale_dynamics(
     assert leaderboard.main(["--dir", str(board), "render"]) == 0
     assert leaderboard.main(verify) == 0  # stale is marked, not an error
     assert "stale: PandaReach-v0_" in capsys.readouterr().out
+
+
+def test_recipe_1_fingerprints_read_as_todays_and_regroup_merges_their_entries(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # two seeds of one configuration recorded under recipe 1 on two kinds of CPU: the bridge table reads both
+    # fingerprints as today's, so `regroup` moves them into one entry; a fingerprint it does not list stays
+    from panda_precision_bench.fingerprint import BRIDGE_FILE, current_fingerprint
+
+    (intel, amd) = json.loads(BRIDGE_FILE.read_text())["envs"]["PandaReach-v0"]["earlier"]
+    today = current_fingerprint("PandaReach-v0", intel)
+    assert current_fingerprint("PandaReach-v0", amd) == today != intel
+    assert current_fingerprint("PandaReach-v0", "0123456789abcdef") == "0123456789abcdef"
+    assert current_fingerprint("PandaPush-v0", intel) == intel  # the table is per env
+
+    evidence = tmp_path / "board" / "evidence"
+    docs = [evidence_from_run(_copy(trained, f"seed{seed}", tmp_path)) for seed in range(3)]
+    for doc, recorded in zip(docs, (intel, amd, "0123456789abcdef"), strict=True):
+        doc["provenance"]["dynamics_fingerprint"] = recorded
+        directory = evidence / entry_name(entry_key(doc)).replace(today, recorded)  # named as recipe 1 had it
+        directory.mkdir(parents=True)
+        (directory / f"seed{doc['config']['seed']}.json").write_text(json.dumps(doc))
+        (directory / "entry.json").write_text(json.dumps({"spec": "", "success_level": 0.9}))
+    board = ["--dir", str(tmp_path / "board")]
+    assert leaderboard.main([*board, "verify"]) == 1
+    assert "(run `regroup`)" in capsys.readouterr().err
+    assert leaderboard.main([*board, "regroup"]) == 0
+    assert "moved 2 seed files" in capsys.readouterr().out
+    assert sorted(path.name.split("_")[-2] for path in evidence.iterdir()) == sorted([today, "0123456789abcdef"])
+    merged = evidence / entry_name(entry_key(docs[0]))
+    assert sorted(path.name for path in merged.iterdir()) == ["entry.json", "seed0.json", "seed1.json"]
+    assert leaderboard.main([*board, "verify"]) == 0
+    assert sorted(row["seeds"] for row in _rows(tmp_path / "board")) == ["0 1", "2"]
+
+    # a seed file that would replace another run's, or entries that disagree, move nothing
+    clash = copy.deepcopy(docs[1])
+    clash["provenance"]["created"] = "2026-12-20T17:00:00+00:00"  # another run of seed 1
+    directory = evidence / entry_name(entry_key(clash)).replace(today, amd)
+    directory.mkdir()
+    (directory / "seed1.json").write_text(json.dumps(clash))
+    (directory / "entry.json").write_text(json.dumps({"spec": "other", "success_level": 0.9}))
+    with pytest.raises(UserError, match="nothing regrouped") as error:
+        regroup_entries(evidence)
+    assert "would replace" in str(error.value) and "disagree" in str(error.value)
+    assert (directory / "seed1.json").exists()
 
 
 def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> None:

@@ -3,6 +3,7 @@ thresholds and clear errors on bad input."""
 
 import copy
 import hashlib
+import os
 import pickle
 import subprocess
 import sys
@@ -363,6 +364,45 @@ def test_fingerprint_components_say_which_input_changed():
     after = fingerprint_components(env)
     assert [a.label for a, b in zip(before, after, strict=True) if a.data != b.data] == ["geom_friction"]
     assert hashlib.sha256(b"".join(c.data for c in after)).hexdigest()[:16] == env.dynamics_fingerprint
+
+
+def test_fingerprint_rounding_ignores_noise_below_the_arrays_scale():
+    from panda_precision_bench.fingerprint import _canonical
+
+    values = np.array([0.8, -0.25, 5.6e-17, 1e-8])  # a computed zero's noise beside unit-scale values
+    noisy = values * (1 + np.array([1, -1, 0, 1]) * 2.0**-52) + np.array([0, 0, -1.4e-17, 0])
+    assert _canonical(noisy) == _canonical(values)
+    assert _canonical(values + [0, 0, 0, 1e-9]) != _canonical(values)  # 1e-9 of 0.8 is kept
+    assert _canonical(np.array([1e-8])) != _canonical(np.array([1.1e-8]))  # small arrays keep their own scale
+    assert _canonical(np.array([np.inf, -np.inf, np.nan])) != _canonical(np.array([-np.inf, np.inf, np.nan]))
+
+
+def test_fingerprint_does_not_depend_on_the_cpus_numpy_and_openblas_code():
+    # recipe 1 rounded through NumPy's log10, whose AVX-512 code gave other fingerprints than an AVX2-only
+    # CPU for the same inputs. Here a second process runs the code an AVX2-only CPU runs (NumPy's AVX-512
+    # dispatch off, OpenBLAS on its Haswell kernels); that it really runs other code shows in NumPy's arctan2
+    from numpy._core import _multiarray_umath as umath
+
+    targets = [t for t in ("X86_V4", "AVX512_ICL", "AVX512_SPR", "AVX512_SKX")
+               if t in umath.__cpu_dispatch__ and umath.__cpu_features__.get(t)]  # fmt: skip
+    if not targets:
+        pytest.skip("this CPU runs NumPy's AVX2 code only: there is no second code path to compare with")
+    env_ids = ["PandaReach-v0", "PandaPush-v0", "PandaPickAndPlaceRotate-v0"]
+    angles = np.random.default_rng(0).normal(size=(2, 4096))
+    script = (
+        "import sys, hashlib, numpy as np, gymnasium as gym, panda_precision_bench\n"
+        "angles = np.random.default_rng(0).normal(size=(2, 4096))\n"
+        "print(hashlib.sha256(np.arctan2(*angles).tobytes()).hexdigest())\n"
+        "print(*(gym.make(e).unwrapped.dynamics_fingerprint for e in sys.argv[1:]))\n"
+    )
+    settings = {"NPY_DISABLE_CPU_FEATURES": " ".join(targets), "OPENBLAS_CORETYPE": "Haswell"}
+    result = subprocess.run(
+        [sys.executable, "-c", script, *env_ids], env={**os.environ, **settings}, capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr
+    arctan_digest, fingerprints = result.stdout.splitlines()
+    assert arctan_digest != hashlib.sha256(np.arctan2(*angles).tobytes()).hexdigest()
+    assert fingerprints.split() == [gym.make(e).unwrapped.dynamics_fingerprint for e in env_ids]
 
 
 def test_computing_the_fingerprint_leaves_the_env_as_it_was():

@@ -18,6 +18,7 @@ import panda_precision_bench  # noqa: F401  (registers the environments)
 from baselines.commands import train
 from baselines.rundir import RunDir
 from baselines.training import checkpoint_step, load_policy
+from panda_precision_bench.fingerprint import BRIDGE_FILE
 
 
 @pytest.mark.slow
@@ -99,6 +100,12 @@ def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -
     run.config_file.write_text(json.dumps({**config, "dynamics_fingerprint": "0123456789abcdef"}))
     other = subprocess.run(_train_command(out, "--resume", "--timesteps", "1800"), capture_output=True, text=True)
     assert other.returncode != 0 and "dynamics 0123456789abcdef" in other.stderr
+    # The same dynamics recorded under recipe 1 of the fingerprint (on an AMD EPYC, say) resume.
+    recipe_1 = next(iter(json.loads(BRIDGE_FILE.read_text())["envs"]["PandaReach-v0"]["earlier"]))
+    run.config_file.write_text(json.dumps({**config, "dynamics_fingerprint": recipe_1}))
+    same = subprocess.run(_train_command(out, "--resume", "--timesteps", "1800"), capture_output=True, text=True)
+    assert same.returncode == 0, same.stderr
+    assert run.read_metrics()["evaluations"][-1]["timesteps"] == 1800
 
 
 def _default_sigint() -> None:
