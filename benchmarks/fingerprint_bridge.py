@@ -17,7 +17,8 @@ must be the table's. On a CPU without AVX-512 only the one path it runs is check
     python benchmarks/fingerprint_bridge.py --write    # (re)write it, for the package versions installed
 
 The table holds for the package versions it names (MuJoCo, mink, daqp, NumPy, gymnasium): elsewhere the
-script says so and checks nothing.
+script says so and checks nothing. It describes the dynamics of the commit that wrote it, and stays true when
+the dynamics change later (recipe 1 fingerprints name those dynamics only); check it at that commit then.
 """
 
 from __future__ import annotations
@@ -174,7 +175,14 @@ def main() -> None:
     problems = check(table, paths)
     for problem in problems:
         print(problem)
-    print("the table holds here" if not problems else f"{len(problems)} disagreements")
+    if problems:
+        print(
+            f"{len(problems)} disagreements. The table describes the dynamics of the commit that wrote it "
+            "(git log -1 -- panda_precision_bench/fingerprint_bridge.json): after a change of the dynamics, check "
+            "it at that commit."
+        )
+    else:
+        print("the table holds here")
     sys.exit(1 if problems else 0)
 
 
