@@ -482,6 +482,17 @@ def chosen_entries(board: Path, names: Sequence[str]) -> list[Entry]:
     return [by_name[name] for name in wanted]
 
 
+def what_differs(entries: Sequence[Entry]) -> tuple[list[dict[str, str]], list[str], list[str]]:
+    """``(texts, shared, differences)`` of ``entries``: each entry's text of every part of :data:`_PLOT_PARTS`,
+    the parts all entries share, and per entry the texts of the parts that differ (empty where none do)."""
+    texts = [{part: text(entry.key) for part, text in _PLOT_PARTS.items()} for entry in entries]
+    shared = [part for part in _PLOT_PARTS if len({t[part] for t in texts}) == 1]
+    differences = [
+        ", ".join(text[part] or "no plugins" for part in _PLOT_PARTS if part not in shared) for text in texts
+    ]
+    return texts, shared, differences
+
+
 def plot_entries(board: Path, names: Sequence[str], out: Path, metric: str = "success_rate") -> None:
     """One panel of the named entries' learning curves (seed mean ± 1 std, from the evidence), for comparisons
     that the rendered figures keep apart (backends, dynamics, presets). ``names`` are entry directory names
@@ -489,11 +500,9 @@ def plot_entries(board: Path, names: Sequence[str], out: Path, metric: str = "su
     from baselines.plotting import plot_curve_panel, seeds_label
 
     chosen = chosen_entries(board, names)
-    texts = [{part: text(entry.key) for part, text in _PLOT_PARTS.items()} for entry in chosen]
-    shared = [part for part in _PLOT_PARTS if len({t[part] for t in texts}) == 1]
+    texts, shared, differences = what_differs(chosen)
     lines = {}
-    for entry, text in zip(chosen, texts, strict=True):
-        differing = ", ".join(text[part] or "no plugins" for part in _PLOT_PARTS if part not in shared)
+    for entry, differing in zip(chosen, differences, strict=True):
         settings = f" [{differing}]" if differing else ""
         label = f"{entry.key['strategy']}{settings} ({seeds_label(len(entry.seeds))})"
         if label in lines:  # keys whose texts agree (fingerprints equal in 6 digits): the names tell them apart
@@ -888,7 +897,8 @@ def _command(args: argparse.Namespace) -> int:
     elif args.command == "seeds":
         from baselines.seed_table import seed_table
 
-        print(seed_table(chosen_entries(board, args.entries), args.every), end="")
+        chosen = chosen_entries(board, args.entries)
+        print(seed_table(chosen, args.every, labels=what_differs(chosen)[2]), end="")
         return 0
     elif args.command == "regroup":
         moves = regroup_entries(board / "evidence")

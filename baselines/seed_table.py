@@ -37,7 +37,7 @@ def _points(entry: Entry, every: int) -> list[int]:
     return points
 
 
-def _row(entry: Entry, doc: dict[str, Any], points: list[int]) -> str:
+def _row(entry: Entry, doc: dict[str, Any], points: list[int], label: str) -> str:
     evaluations = doc["evaluations"]
     success = {e["timesteps"]: e["success_rate"] for e in evaluations}
     curve = LearningCurve(
@@ -47,7 +47,7 @@ def _row(entry: Entry, doc: dict[str, Any], points: list[int]) -> str:
     best = int(np.argmax(curve.success))  # the first evaluation at the maximum
     first = steps_to_success(curve, entry.success_level)
     cells = [
-        f"`{entry.key['strategy']}`",
+        f"`{entry.key['strategy']}`" + (f" ({label})" if label else ""),
         str(doc["config"]["seed"]),
         ", ".join(f"{success[steps]:.2f}" for steps in points),
         f"{curve.success[best]:.2f} at {_steps_text(int(curve.timesteps[best]))}",
@@ -59,12 +59,16 @@ def _row(entry: Entry, doc: dict[str, Any], points: list[int]) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def seed_table(entries: Sequence[Entry], every: int | None = None) -> str:
+def seed_table(entries: Sequence[Entry], every: int | None = None, labels: Sequence[str] | None = None) -> str:
     """A Markdown table with one row per seed of ``entries`` (in their order, seeds ascending), showing the
     success rate at every ``every`` env steps (default: each entry's evaluation frequency); the entries must
-    share those evaluation steps and their success level."""
+    share those evaluation steps and their success level. ``labels`` (one per entry: what tells it apart from
+    the others besides the strategy, say its backend) follow the strategy in brackets."""
     if not entries:
         raise UserError("seed_table needs at least one entry")
+    labels = labels or [""] * len(entries)
+    if len(labels) != len(entries):
+        raise ValueError(f"{len(labels)} labels for {len(entries)} entries")
     if every is not None and every <= 0:
         raise UserError(f"--every must be a positive number of env steps, got {every}")
     points = [_points(entry, every or entry.key["eval_freq"]) for entry in entries]
@@ -84,5 +88,6 @@ def seed_table(entries: Sequence[Entry], every: int | None = None) -> str:
         "wall time (h) | commits |"
     )
     lines = [header, "|---|---|---|---|---|---|---|---|"]
-    lines += [_row(entry, doc, points[0]) for entry in entries for doc in entry.seeds]
+    for entry, label in zip(entries, labels, strict=True):
+        lines += [_row(entry, doc, points[0], label) for doc in entry.seeds]
     return "\n".join(lines) + "\n"

@@ -357,6 +357,15 @@ def test_seeds_tabulates_each_seed_of_the_chosen_entries_from_their_evidence(
             evaluation["timesteps"] += 1000
     with pytest.raises(UserError, match="evaluated at different steps"):
         seed_table([entry, leaderboard.Entry("late", late, "", 0.9)])
+    # Entries that differ besides the strategy: each row says what tells its entry apart (the command's labels).
+    bf16 = copy.deepcopy(entry.seeds)
+    for doc in bf16:
+        doc["provenance"]["matmul_dtype"] = "bfloat16"
+    both = [entry, leaderboard.Entry("bf16", bf16, "", 0.9)]
+    labels = leaderboard.what_differs(both)[2]
+    assert labels == ["sbx", "sbx-bfloat16"]
+    rows = seed_table(both, labels=labels).splitlines()[2:]
+    assert [row.split(" | ")[0] for row in rows] == ["| `future` (sbx)"] * 2 + ["| `future` (sbx-bfloat16)"] * 2
     other = _copy(trained, "other_protocol", tmp_path)
     assert _add(board, str(other.path)) == 0
     other_name = next(path.name for path in (board / "evidence").iterdir() if path.name != name)
