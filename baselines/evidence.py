@@ -444,7 +444,10 @@ def regroup_entries(evidence_dir: Path) -> list[tuple[Path, Path]]:
     problems = []
     for directory in sorted(path for path in evidence_dir.glob("*") if path.is_dir()):
         meta_file = directory / "entry.json"
-        meta = _read_json(meta_file) if meta_file.exists() else None
+        if not meta_file.exists():
+            problems.append(f"{meta_file}: missing")
+            continue
+        meta = _read_json(meta_file)
         for path in sorted(directory.glob("seed*.json")):
             doc = _read_json(path)
             found = check_evidence(doc, str(path))
@@ -461,8 +464,9 @@ def regroup_entries(evidence_dir: Path) -> list[tuple[Path, Path]]:
     for source, destination in moves:
         if destination.exists() and destination not in sources and destination.read_bytes() != source.read_bytes():
             problems.append(f"{source}: would replace {destination}, which holds another run")
-    if len({destination for _, destination in moves}) < len(moves):
-        problems.append("two seed files would move to one path: " + ", ".join(str(d) for _, d in moves))
+    destinations = [destination for _, destination in moves]
+    for destination in sorted({d for d in destinations if destinations.count(d) > 1}):
+        problems.append(f"two seed files would move to {destination}")
     if problems:
         raise UserError("nothing regrouped:\n  " + "\n  ".join(problems))
     for source, destination in moves:
