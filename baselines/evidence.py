@@ -40,9 +40,9 @@ from typing import Any
 
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, MAX_EVAL_ENVS
+from baselines.provenance import recorded_dynamics
 from baselines.run_settings import SETTINGS, recorded_settings, settings_label, settings_problems
 from baselines.rundir import RunConfig, RunDir, atomic_write_json
-from panda_precision_bench.fingerprint import current_fingerprint
 from panda_precision_bench.precision import positive_number_problem
 
 __all__ = [
@@ -335,12 +335,15 @@ def run_commits(provenance: dict[str, Any]) -> list[str]:
 
 def entry_key(doc: dict[str, Any]) -> dict[str, Any]:
     """The fields that every seed of an entry shares and that name it; the recorded dynamics fingerprint is
-    read in today's recipe (:func:`~panda_precision_bench.fingerprint.current_fingerprint`), so that seeds of
+    read in today's recipe (:func:`~baselines.provenance.recorded_dynamics`), so that seeds of
     the same dynamics recorded on different CPUs under recipe 1 share an entry."""
     key = {name: doc["config"][name] for name in CONFIG_KEY}
     key["plugins"] = list(key["plugins"])
-    provenance = {**doc["provenance"], **recorded_settings(doc["provenance"])}
-    provenance["dynamics_fingerprint"] = current_fingerprint(key["env_id"], provenance["dynamics_fingerprint"])
+    provenance = {
+        **doc["provenance"],
+        **recorded_settings(doc["provenance"]),
+        **recorded_dynamics(key["env_id"], doc["provenance"]),
+    }
     return {**key, **{name: provenance[name] for name in PROVENANCE_KEY}}
 
 

@@ -55,7 +55,6 @@ from baselines.evidence import (
 from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
 from baselines.run_settings import SETTINGS, new_run_settings, recorded_settings, settings_label, settings_problems
 from baselines.rundir import RunConfig, RunDir, atomic_write_text
-from panda_precision_bench.fingerprint import current_fingerprint
 from panda_precision_bench.precision import positive_number_problem
 
 if TYPE_CHECKING:
@@ -762,7 +761,7 @@ def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float |
 def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     """``"new"``, ``"resume"`` or ``"done"`` for a run directory of ``spec`` and ``seed``; :class:`UserError` if
     it holds a run whose configuration or dynamics differ from the spec's in any field."""
-    from baselines.provenance import dynamics
+    from baselines.provenance import dynamics, recorded_dynamics
 
     if not run.exists():
         return "new"
@@ -772,14 +771,11 @@ def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
     different += [
         f"{name} {recorded[name]!r} (spec: {spec[name]!r})" for name in SETTINGS if recorded[name] != spec[name]
     ]
-    today = dynamics(spec["env_id"])
-    recorded_dynamics = {name: config_json.get(name) for name in today}
-    fingerprint = str(recorded_dynamics["dynamics_fingerprint"])
-    recorded_dynamics["dynamics_fingerprint"] = current_fingerprint(spec["env_id"], fingerprint)  # recipe 1 too
+    today, recorded_today = dynamics(spec["env_id"]), recorded_dynamics(spec["env_id"], config_json)
     different += [
         f"{name} {config_json.get(name)!r} (today's env: {value!r})"
         for name, value in today.items()
-        if recorded_dynamics[name] != value
+        if recorded_today[name] != value
     ]
     if different:
         raise UserError(f"{run.path} holds a different run ({'; '.join(different)}); move it away")

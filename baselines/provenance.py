@@ -5,10 +5,12 @@ from __future__ import annotations
 import datetime
 import platform
 import subprocess
+from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
-__all__ = ["cpu_model", "dynamics", "git_commit", "hardware", "package_versions", "utc_now"]
+__all__ = ["cpu_model", "dynamics", "git_commit", "hardware", "package_versions", "recorded_dynamics", "utc_now"]
 
 _PACKAGES = (
     "panda-precision-bench",
@@ -45,6 +47,17 @@ def dynamics(env_id: str) -> dict[str, object]:
         }
     finally:
         env.close()
+
+
+def recorded_dynamics(env_id: str, record: Mapping[str, Any]) -> dict[str, object]:
+    """The dynamics that ``record`` (a run's ``config.json`` or an evidence file's provenance) names, in the
+    form :func:`dynamics` gives today: its fingerprint read in today's recipe
+    (:func:`~panda_precision_bench.fingerprint.current_fingerprint`, so recipe 1's of the same dynamics
+    compare equal) and its episode length."""
+    from panda_precision_bench.fingerprint import current_fingerprint
+
+    fingerprint = current_fingerprint(env_id, str(record.get("dynamics_fingerprint")))
+    return {"dynamics_fingerprint": fingerprint, "max_episode_steps": record.get("max_episode_steps")}
 
 
 def cpu_model() -> str:

@@ -44,7 +44,7 @@ from baselines.evaluation import EVAL_SEED_OFFSET, evaluate, make_eval_env
 from baselines.mixed_precision import use_matmul_dtype
 from baselines.network_init import use_network_init
 from baselines.presets import get_preset
-from baselines.provenance import dynamics, git_commit, hardware, package_versions, utc_now
+from baselines.provenance import dynamics, git_commit, hardware, package_versions, recorded_dynamics, utc_now
 from baselines.run_settings import (
     BACKENDS,
     new_run_settings,
@@ -53,7 +53,6 @@ from baselines.run_settings import (
 )
 from baselines.rundir import RunConfig, RunDir
 from baselines.strategies import get_strategy, load_plugins
-from panda_precision_bench.fingerprint import current_fingerprint
 
 __all__ = [
     "CORRUPT_FILE_ERRORS",
@@ -411,7 +410,7 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     config_json = run.read_config_json()
     recorded = config_json.get("dynamics_fingerprint")
     today = dynamics(config.env_id)["dynamics_fingerprint"]
-    if current_fingerprint(config.env_id, str(recorded)) != today:
+    if recorded_dynamics(config.env_id, config_json)["dynamics_fingerprint"] != today:
         raise UserError(
             f"{run.path} was trained on {config.env_id} dynamics {recorded}, today's env has {today}: "
             "resuming would mix two dynamics in one run; start a new run"
