@@ -33,9 +33,7 @@ from typing import Any
 
 import numpy as np
 
-#: NumPy's dispatch targets that use AVX-512; switched off, NumPy runs the code it runs on AVX2-only CPUs.
-AVX512_TARGETS = ("X86_V4", "AVX512_ICL", "AVX512_SPR", "AVX512_SKX")
-#: What picks the CPU-specific code of NumPy and of its OpenBLAS.
+#: What picks the CPU-specific code of NumPy and of its OpenBLAS: cleared for each worker, then set as asked.
 _CPU_SETTINGS = ("NPY_DISABLE_CPU_FEATURES", "OPENBLAS_CORETYPE")
 _PATHS = {
     "avx512": "NumPy with its AVX-512 code (as on an Intel Xeon)",
@@ -78,15 +76,6 @@ def fingerprints_here() -> dict[str, dict[str, str]]:
     return found
 
 
-def avx512_targets_here() -> list[str]:
-    """The AVX-512 dispatch targets that this NumPy has and this CPU runs."""
-    from numpy._core import _multiarray_umath
-
-    features = _multiarray_umath.__cpu_features__
-    dispatch = _multiarray_umath.__cpu_dispatch__
-    return [target for target in AVX512_TARGETS if target in dispatch and features.get(target, False)]
-
-
 def _in_subprocess(settings: dict[str, str]) -> dict[str, dict[str, str]]:
     env = {name: value for name, value in os.environ.items() if name not in _CPU_SETTINGS}
     result = subprocess.run(
@@ -103,10 +92,11 @@ def _in_subprocess(settings: dict[str, str]) -> dict[str, dict[str, str]]:
 
 def computed_paths() -> dict[str, dict[str, dict[str, str]]]:
     """The fingerprints of each NumPy code path this machine can run, by path name."""
-    targets = avx512_targets_here()
-    if not targets:
+    from panda_precision_bench.fingerprint import avx2_code_settings
+
+    avx2 = avx2_code_settings()
+    if not avx2:
         return {"avx2": _in_subprocess({})}
-    avx2 = {"NPY_DISABLE_CPU_FEATURES": " ".join(targets), "OPENBLAS_CORETYPE": "Haswell"}
     return {"avx512": _in_subprocess({}), "avx2": _in_subprocess(avx2)}
 
 

@@ -147,6 +147,24 @@ def dynamics_fingerprint(env: PandaGoalEnv) -> str:
     return fingerprint_of(fingerprint_components(env))
 
 
+#: NumPy's dispatch targets that use AVX-512; switched off, NumPy runs the code it runs on AVX2-only CPUs.
+_AVX512_TARGETS = ("X86_V4", "AVX512_ICL", "AVX512_SPR", "AVX512_SKX")
+
+
+def avx2_code_settings() -> dict[str, str]:
+    """Environment variables under which a new process runs the NumPy and OpenBLAS code an AVX2-only CPU (an
+    AMD EPYC, Zen 3) runs: NumPy's AVX-512 dispatch targets that this CPU runs switched off, OpenBLAS on its
+    Haswell kernels. Empty where this CPU runs no AVX-512 target, since it runs that code already. For
+    checking that the fingerprint does not depend on the CPU (the suite, ``benchmarks/fingerprint_bridge.py``)."""
+    from numpy._core import _multiarray_umath
+
+    features, dispatch = _multiarray_umath.__cpu_features__, _multiarray_umath.__cpu_dispatch__
+    targets = [target for target in _AVX512_TARGETS if target in dispatch and features.get(target, False)]
+    if not targets:
+        return {}
+    return {"NPY_DISABLE_CPU_FEATURES": " ".join(targets), "OPENBLAS_CORETYPE": "Haswell"}
+
+
 @functools.cache
 def _bridge() -> dict[str, dict[str, Any]]:
     return json.loads(BRIDGE_FILE.read_text(encoding="utf-8"))["envs"]

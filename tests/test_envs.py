@@ -381,11 +381,10 @@ def test_fingerprint_does_not_depend_on_the_cpus_numpy_and_openblas_code():
     # recipe 1 rounded through NumPy's log10, whose AVX-512 code gave other fingerprints than an AVX2-only
     # CPU for the same inputs. Here a second process runs the code an AVX2-only CPU runs (NumPy's AVX-512
     # dispatch off, OpenBLAS on its Haswell kernels); that it really runs other code shows in NumPy's arctan2
-    from numpy._core import _multiarray_umath as umath
+    from panda_precision_bench.fingerprint import avx2_code_settings
 
-    targets = [t for t in ("X86_V4", "AVX512_ICL", "AVX512_SPR", "AVX512_SKX")
-               if t in umath.__cpu_dispatch__ and umath.__cpu_features__.get(t)]  # fmt: skip
-    if not targets:
+    settings = avx2_code_settings()
+    if not settings:
         pytest.skip("this CPU runs NumPy's AVX2 code only: there is no second code path to compare with")
     env_ids = ["PandaReach-v0", "PandaPush-v0", "PandaPickAndPlaceRotate-v0"]
     angles = np.random.default_rng(0).normal(size=(2, 4096))
@@ -395,7 +394,6 @@ def test_fingerprint_does_not_depend_on_the_cpus_numpy_and_openblas_code():
         "print(hashlib.sha256(np.arctan2(*angles).tobytes()).hexdigest())\n"
         "print(*(gym.make(e).unwrapped.dynamics_fingerprint for e in sys.argv[1:]))\n"
     )
-    settings = {"NPY_DISABLE_CPU_FEATURES": " ".join(targets), "OPENBLAS_CORETYPE": "Haswell"}
     result = subprocess.run(
         [sys.executable, "-c", script, *env_ids], env={**os.environ, **settings}, capture_output=True, text=True
     )
