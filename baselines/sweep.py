@@ -457,6 +457,7 @@ class Progress:
         self.done_before = done_before
         self.failed_before = failed_before
         self.base = {run.path: steps_done(run) if run.state == "resume" else 0 for run in todo}
+        self.to_train = sum(steps_left(run) for run in todo)
         self.start = time.monotonic()
         self.last: tuple[int, ...] = ()
         self.last_print = -math.inf
@@ -472,10 +473,12 @@ class Progress:
         self.last, self.last_print = (*counts, trained), now
         pending = len(self.todo) - finished - running - failed
         rate = trained / max(now - self.start, 1e-9)
+        # A run's steps count at its evaluations, so the estimate moves in steps of eval_freq.
+        left = f", about {_duration((self.to_train - trained) / rate)} left" if rate > 0 else ""
         print(
             f"[{time.strftime('%H:%M:%S')}] {self.label}: {self.done_before + finished} done, {running} running, "
-            f"{self.failed_before + failed} failed, {pending} pending; {trained} env steps trained, "
-            f"{rate:.1f} env steps/s",
+            f"{self.failed_before + failed} failed, {pending} pending; {trained} of {self.to_train} env steps "
+            f"trained, {rate:.1f} env steps/s{left}",
             flush=True,
         )
 

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -160,6 +161,27 @@ def test_dry_run_states(tmp_path, capsys):
     assert "env steps: 800 in all, 300 left to train" in out  # 200 of seed3 + 100 of seed1
     assert "at 99.9 env steps/s per run (preset small, sbx, float32 products, one quiet CPU thread each), 2" in out
     assert list(tmp_path.iterdir()) == [tmp_path / "PandaReach-v0"]  # a dry run writes nothing
+
+
+def test_progress_counts_steps_against_what_is_left_and_estimates_the_time(tmp_path, capsys, monkeypatch):
+    """A resumed run counts from its checkpoint: 5000 steps trained of the 95000 it had left, plus a new run's
+    5000; 50 steps/s over 100 s leaves 95000 steps, about 31.7 minutes."""
+    resumed, new = tmp_path / "resumed", tmp_path / "new"
+    resumed.mkdir()
+    metrics = resumed / "metrics.json"
+    metrics.write_text(json.dumps({"evaluations": [{"timesteps": 55000}]}))
+    runs = [
+        sweep.Run(resumed, SimpleNamespace(timesteps=150000), "resume"),
+        sweep.Run(new, SimpleNamespace(timesteps=5000), "new"),
+    ]
+    clock = iter([0.0, 100.0])
+    monkeypatch.setattr(sweep.time, "monotonic", lambda: next(clock))
+    progress = sweep.Progress(runs, done_before=0, failed_before=0)
+    metrics.write_text(json.dumps({"evaluations": [{"timesteps": 55000}, {"timesteps": 60000}]}))
+    progress.update(0, 2, 0)
+    out = capsys.readouterr().out
+    assert "sweep: 0 done, 2 running, 0 failed, 0 pending; 5000 of 100000 env steps trained, 50.0 env" in out
+    assert out.rstrip().endswith(", about 31.7 min left")
 
 
 def test_failed_runs_are_reported_without_stopping_the_others(tmp_path, capsys):
