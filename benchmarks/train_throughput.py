@@ -35,6 +35,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import jax
 import numpy as np
 import torch as th
 from sb3_contrib import TQC
@@ -96,14 +97,20 @@ def gradient_step_flops(preset_name: str, input_dim: int, action_dim: int) -> fl
     return 2.0 * preset.batch_size * (4 * actor + 7 * preset.n_critics * critic)
 
 
-def matmul_peak_gflops(threads: int, repeats: int = 30) -> float:
-    """Measured float32 GFLOP/s of torch on a 2048 x 512 x 512 matrix product with ``threads`` threads."""
+def matmul_peak_gflops(threads: int, device: str = "cpu", repeats: int = 30) -> float:
+    """Measured float32 GFLOP/s of torch on a 2048 x 512 x 512 matrix product (the size of the `paper` preset's
+    layers at its batch) with ``threads`` CPU threads, on ``device`` (a GPU runs ten times the repeats)."""
     th.set_num_threads(threads)
-    a, b = th.randn(2048, 512), th.randn(512, 512)
+    device = th.device(device)
+    synchronize = th.cuda.synchronize if device.type == "cuda" else (lambda: None)
+    repeats *= 10 if device.type == "cuda" else 1
+    a, b = th.randn(2048, 512, device=device), th.randn(512, 512, device=device)
     a @ b
+    synchronize()
     start = time.perf_counter()
     for _ in range(repeats):
         a @ b
+    synchronize()
     return repeats * 2 * 2048 * 512 * 512 / (time.perf_counter() - start) / 1e9
 
 
@@ -255,9 +262,15 @@ def main() -> None:
     if not args.skip_training:
         report["training"] = {}
         spec = task_spec(args.env)
-        peak = matmul_peak_gflops(args.threads)
+        peak = matmul_peak_gflops(args.threads, args.device)
         report["float32_matmul_peak_gflops"] = peak
-        print(f"float32 matmul peak, {args.threads} thread(s): {peak:.1f} GFLOP/s", flush=True)
+        # sbx computes on jax's default device, the GPU where jax has CUDA, whatever --device says.
+        report["jax_devices"] = [str(device) for device in jax.devices()]
+        print(
+            f"float32 matmul peak on {args.device}, {args.threads} CPU thread(s): {peak:.1f} GFLOP/s; "
+            f"jax (sbx) computes on {report['jax_devices']}",
+            flush=True,
+        )
         for preset in args.presets.split(","):
             report["training"][preset] = {}
             flops = gradient_step_flops(preset, spec.obs_dim + 2 * spec.goal_dim, spec.action_dim)
