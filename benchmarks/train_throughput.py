@@ -101,10 +101,10 @@ def matmul_peak_gflops(threads: int, device: str = "cpu", repeats: int = 30) -> 
     """Measured float32 GFLOP/s of torch on a 2048 x 512 x 512 matrix product (the size of the `paper` preset's
     layers at its batch) with ``threads`` CPU threads, on ``device`` (a GPU runs ten times the repeats)."""
     th.set_num_threads(threads)
-    device = th.device(device)
-    synchronize = th.cuda.synchronize if device.type == "cuda" else (lambda: None)
-    repeats *= 10 if device.type == "cuda" else 1
-    a, b = th.randn(2048, 512, device=device), th.randn(512, 512, device=device)
+    target = th.device(device)
+    synchronize = th.cuda.synchronize if target.type == "cuda" else (lambda: None)
+    repeats *= 10 if target.type == "cuda" else 1
+    a, b = th.randn(2048, 512, device=target), th.randn(512, 512, device=target)
     a @ b
     synchronize()
     start = time.perf_counter()
