@@ -187,7 +187,11 @@ def marginal_costs(env_id: str, steps: int, seed: int, rounds: int) -> dict[str,
                 )
             times[variant].append(seconds / steps * 1e6)
     whole = statistics.median(times["step"])
-    result = {variant: whole - statistics.median(times[variant]) for variant in variants if variant != "step"}
+    result = {
+        variant.strip().removeprefix("of which the "): whole - statistics.median(times[variant])
+        for variant in variants
+        if variant != "step"
+    }
     result["step"] = whole
     return result
 
