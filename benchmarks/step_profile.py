@@ -113,8 +113,8 @@ def _recorder(function: Callable, outputs: list) -> Callable:
 
 
 def _frozen(value: Any) -> Any:
-    """A copy of a part's return value that later steps cannot change (observations are views of nothing,
-    IK results fresh arrays, infos dicts the caller may extend)."""
+    """A copy of a part's return value, so that what the caller does with it (the env adds to an info dict,
+    a user may write into an observation) reaches neither the recording nor a later replay of it."""
     if isinstance(value, np.ndarray):
         return value.copy()
     if isinstance(value, dict):
