@@ -97,16 +97,29 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
-def git_commit() -> str:
-    """Commit of the source tree holding this package, with ``-dirty`` for uncommitted changes; ``"unknown"``
-    outside a git checkout (e.g. an installed wheel) or without commits."""
-    root = Path(__file__).resolve().parent.parent
+#: What the leaderboard writes into a checkout (its tables, figures and the evidence of runs): records of
+#: results, not the source that trains them. ``reproduce`` rewrites them once its runs finish, so a run
+#: resumed afterwards in the same checkout would otherwise be recorded as trained on a dirty tree.
+LEADERBOARD_RECORDS = (
+    "leaderboard/evidence",
+    "leaderboard/figures",
+    "leaderboard/results.csv",
+    "leaderboard/README.md",
+)
+
+
+def git_commit(root: Path | None = None) -> str:
+    """Commit of the source tree holding this package (or of ``root``), with ``-dirty`` for uncommitted changes
+    to tracked files other than :data:`LEADERBOARD_RECORDS`; ``"unknown"`` outside a git checkout (e.g. an
+    installed wheel) or without commits."""
+    root = Path(__file__).resolve().parent.parent if root is None else root
     try:
         commit = subprocess.run(
             ["git", "rev-parse", "--short=12", "HEAD"], cwd=root, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ":/"]
+            + [f":(top,exclude){path}" for path in LEADERBOARD_RECORDS],
             cwd=root,
             capture_output=True,
             text=True,

@@ -7,6 +7,7 @@ import copy
 import csv
 import json
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from baselines.evidence import (
     regroup_entries,
     write_entry,
 )
+from baselines.provenance import LEADERBOARD_RECORDS, git_commit
 from baselines.rundir import RunDir
 
 #: A tiny protocol: 400 steps (before learning starts, so each run takes seconds), 3 episodes every 200.
@@ -697,3 +699,29 @@ def test_the_bootstrap_statistics_equal_rliables_to_the_bit() -> None:
         assert statistics._iqm(x)[0] == metrics.aggregate_iqm(x)
         assert statistics._improvement(x, y)[0] == metrics.probability_of_improvement(x, y)
         assert statistics._improvement(x, x)[0] == metrics.probability_of_improvement(x, x) == 0.5
+
+
+def test_the_leaderboards_own_records_leave_a_checkout_clean(tmp_path: Path) -> None:
+    """``reproduce`` rewrites leaderboard/README.md and results.csv once its runs finish; a run resumed after it
+    in the same checkout trained on clean source, and its commit says so. Any other change is dirty."""
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True, text=True).stdout
+
+    for path in [*LEADERBOARD_RECORDS, "leaderboard/specs/a.json", "baselines/training.py"]:
+        file = tmp_path / path / "x.json" if "." not in Path(path).name else tmp_path / path
+        file.parent.mkdir(parents=True, exist_ok=True)
+        file.write_text("before\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "start")
+    commit = git("rev-parse", "--short=12", "HEAD").strip()
+    (tmp_path / "leaderboard" / "README.md").write_text("rendered again\n")
+    (tmp_path / "leaderboard" / "results.csv").write_text("rendered again\n")
+    (tmp_path / "leaderboard" / "evidence" / "x.json").write_text("another seed\n")
+    assert git_commit(tmp_path) == commit
+    (tmp_path / "leaderboard" / "specs" / "a.json").write_text("another spec\n")
+    assert git_commit(tmp_path) == f"{commit}-dirty"
+    git("checkout", "--", "leaderboard/specs")
+    (tmp_path / "baselines" / "training.py").write_text("changed\n")
+    assert git_commit(tmp_path) == f"{commit}-dirty"
