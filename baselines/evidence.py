@@ -4,6 +4,8 @@ computed from and which anyone can check.
 Layout, one directory per entry (one configuration; the directory name is :func:`entry_name`)::
 
     leaderboard/evidence/<entry>/entry.json     {"spec": spec name or "", "success_level": 0.9}
+                                                and, for an entry trained on other dynamics than today's
+                                                envs, "stale": why (``leaderboard retire``)
     leaderboard/evidence/<entry>/seed<N>.json   one run, the schema below
 
 A seed file (``"schema": 1``) holds:
@@ -369,6 +371,7 @@ class Entry:
     spec: str
     success_level: float
     allow_dirty: bool = False  # added with --allow-dirty: its seeds may come from a dirty or unknown commit
+    stale: str = ""  # why its dynamics are not today's envs' (``leaderboard retire``); empty for a current entry
 
     @property
     def key(self) -> dict[str, Any]:
@@ -417,9 +420,13 @@ def read_entries(evidence_dir: Path) -> tuple[list[Entry], list[str]]:
             problems.append(
                 f"{directory}: its seeds' configuration names the entry {entry_name(keys[0])} (run `regroup`)"
             )
+        stale = meta.get("stale", "")
+        if not isinstance(stale, str):
+            problems.append(f"{meta_file}: stale must be a text saying why, got {stale!r}")
+            continue
         docs.sort(key=lambda doc: doc["config"]["seed"])
         allow_dirty = bool(meta.get("allow_dirty", False))
-        entries.append(Entry(directory.name, tuple(docs), meta["spec"], float(level), allow_dirty))
+        entries.append(Entry(directory.name, tuple(docs), meta["spec"], float(level), allow_dirty, stale))
     return entries, problems
 
 

@@ -6,9 +6,11 @@ Commands::
     python -m baselines.leaderboard verify       # recompute every row from the evidence; exit 0 iff all agree
     python -m baselines.leaderboard render       # regenerate results.csv, README.md and the figures
     python -m baselines.leaderboard reproduce SPEC [SPEC ...] [--jobs 2]   # train every seed, then add
+    python -m baselines.leaderboard reproduce SPEC --check [--seeds 0] [--until STEPS]  # does it reproduce here?
     python -m baselines.leaderboard plot ENTRY [ENTRY ...] --out FIG.png  # chosen entries on one panel
     python -m baselines.leaderboard seeds ENTRY [ENTRY ...] [--every 10000]  # their seeds, a Markdown table
     python -m baselines.leaderboard regroup      # move seed files to the entries their configuration names
+    python -m baselines.leaderboard retire ENTRY [ENTRY ...] --why TEXT  # mark entries on other dynamics stale
 
 ``leaderboard/evidence/`` holds one directory per entry with a seed file per run (:mod:`baselines.evidence`);
 ``results.csv``, ``README.md`` and ``figures/`` are generated from the evidence alone. An entry is one
@@ -34,6 +36,7 @@ import sys
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
+from importlib import resources
 from itertools import zip_longest
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -54,7 +57,7 @@ from baselines.evidence import (
 )
 from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
 from baselines.run_settings import SETTINGS, new_run_settings, recorded_settings, settings_label, settings_problems
-from baselines.rundir import RunConfig, RunDir, atomic_write_text
+from baselines.rundir import RunConfig, RunDir, atomic_write_json, atomic_write_text
 from panda_precision_bench.precision import positive_number_problem
 
 if TYPE_CHECKING:
@@ -89,6 +92,11 @@ COLUMNS = (
     "last_success_iqm_high",
     "last_final_step_success_mean",
     "last_final_step_success_std",
+    "mean_success_mean",
+    "mean_success_std",
+    "mean_success_iqm",
+    "mean_success_iqm_low",
+    "mean_success_iqm_high",
     "success_level",
     "steps_to_level_mean_curve",
     "steps_to_level_per_seed",
@@ -98,6 +106,7 @@ COLUMNS = (
     "date",
     "spec",
     "entry",
+    "stale",
 )
 #: Fields of an entry that name the comparison it belongs to (all but the strategy).
 GROUP_FIELDS = tuple(name for name in COLUMNS[: COLUMNS.index("seeds")] if name not in ("strategy", "plugins"))
@@ -153,8 +162,9 @@ def entry_row(entry: Entry) -> dict[str, Any]:
     maxima = np.array([curve.success.max() for curve in curves])
     lasts = np.array([curve.success[-1] for curve in curves])
     final_steps = np.array([doc["evaluations"][-1]["final_success_rate"] for doc in docs])
+    means = _means(entry)
     mean_curve, _ = mean_std_curve(curves)
-    max_iqm, lasts_iqm = iqm_interval(maxima), iqm_interval(lasts)
+    max_iqm, lasts_iqm, means_iqm = iqm_interval(maxima), iqm_interval(lasts), iqm_interval(means)
     commits = sorted({commit for doc in docs for commit in run_commits(doc["provenance"])})
     return {
         **{name: key[name] for name in COLUMNS[: COLUMNS.index("seeds")] if name != "plugins"},
@@ -172,6 +182,11 @@ def entry_row(entry: Entry) -> dict[str, Any]:
         "last_success_iqm_high": _round(lasts_iqm[2]),
         "last_final_step_success_mean": _round(final_steps.mean()),
         "last_final_step_success_std": _round(final_steps.std()),
+        "mean_success_mean": _round(means.mean()),
+        "mean_success_std": _round(means.std()),
+        "mean_success_iqm": _round(means_iqm[0]),
+        "mean_success_iqm_low": _round(means_iqm[1]),
+        "mean_success_iqm_high": _round(means_iqm[2]),
         "success_level": entry.success_level,
         "steps_to_level_mean_curve": _steps(steps_to_success(mean_curve, entry.success_level)),
         "steps_to_level_per_seed": " ".join(_steps(steps_to_success(c, entry.success_level)) for c in curves),
@@ -181,6 +196,7 @@ def entry_row(entry: Entry) -> dict[str, Any]:
         "date": max(doc["provenance"]["created"] for doc in docs)[:10],
         "spec": entry.spec,
         "entry": entry.name,
+        "stale": entry.stale,
     }
 
 
@@ -221,11 +237,24 @@ def _group_slug(group: dict[str, Entry]) -> str:
 
 
 def _maxima(entry: Entry) -> np.ndarray:
+    """Each seed's max success rate over its evaluations (the paper's metric)."""
     return np.array([_curve(doc, "success_rate").success.max() for doc in entry.seeds])
 
 
+def _means(entry: Entry) -> np.ndarray:
+    """Each seed's mean success rate over all its evaluations: the area under its learning curve, which
+    neither saturates nor takes the luck of one evaluation as max success does."""
+    return np.array([_curve(doc, "success_rate").success.mean() for doc in entry.seeds])
+
+
+#: A claim that one strategy beats another needs at least this many seeds a side; comparisons with fewer
+#: are shown, and said to be too few.
+MIN_SEEDS_FOR_A_CLAIM = 5
+
+
 def comparisons(entries: Sequence[Entry]) -> list[dict[str, Any]]:
-    """P(strategy > future) on max success, per comparison group that has both, with its 95% interval."""
+    """P(strategy > future) on max success and on mean success over evaluations, per comparison group that
+    has both, each with its 95% interval, and the seed counts of both sides."""
     from baselines.statistics import probability_of_improvement
 
     found = []
@@ -236,10 +265,19 @@ def comparisons(entries: Sequence[Entry]) -> list[dict[str, Any]]:
         for strategy, entry in sorted(group.items()):
             if strategy == REFERENCE_STRATEGY:
                 continue
-            p, low, high = probability_of_improvement(
-                _maxima(entry).reshape(-1, 1), _maxima(reference).reshape(-1, 1)
+            found.append(
+                {
+                    "group": _group_slug(group),
+                    "strategy": strategy,
+                    "seeds": (len(entry.seeds), len(reference.seeds)),
+                    **{
+                        metric: probability_of_improvement(
+                            scores(entry).reshape(-1, 1), scores(reference).reshape(-1, 1)
+                        )
+                        for metric, scores in (("max", _maxima), ("mean", _means))
+                    },
+                }
             )
-            found.append({"group": _group_slug(group), "strategy": strategy, "p": p, "low": low, "high": high})
     return found
 
 
@@ -300,44 +338,15 @@ def _row_interval(row: dict[str, Any], name: str) -> str:
     return _interval_text(row[name], row[f"{name}_low"], row[f"{name}_high"])
 
 
-def render_readme(
-    rows: Sequence[dict[str, Any]],
-    compared: Sequence[dict[str, Any]],
-    aggregate: dict[str, tuple[dict[str, tuple[float, float, float]], _Pool]],
-    figures: Sequence[str],
-) -> str:
-    """``leaderboard/README.md``: the rows, the comparisons, the aggregate (per pool, each strategy's IQM with
-    its interval, and the pool) and the figure links."""
-    lines = [
-        "# Leaderboard",
-        "",
-        "TQC + HER on panda_precision_bench tasks. Generated by `python -m baselines.leaderboard render` from the",
-        "per-seed evidence in `evidence/` alone; `python -m baselines.leaderboard verify` recomputes every number",
-        "below from it (CI runs it). Do not edit by hand.",
-        "",
-        "Metrics (`baselines/metrics.py`, `baselines/statistics.py`). *Success rate*: the fraction of evaluation",
-        "episodes in which the goal is reached at least once (the paper's). *Max success*: per seed, the maximum",
-        "over the periodic evaluations; *last success*: the last evaluation's. Each as the paper reports it, mean",
-        "± std (population) over seeds, and as rliable's interquartile mean (IQM) with a 95% stratified-bootstrap",
-        "interval. *Final-step success*: the fraction of episodes whose last step is a success, at the last",
-        "evaluation. *Steps to level*: the first evaluated env-step count at which the seed-mean success rate",
-        "reaches the level (`never` within the budget). *Protocol*: evaluation every N steps x episodes per",
-        "evaluation; *dynamics*: the env's dynamics fingerprint and episode length (`verify` marks rows whose",
-        "fingerprint differs from today's envs as stale; a fingerprint recorded under recipe 1 is read in today's",
-        "recipe through `panda_precision_bench/fingerprint_bridge.json`); *backend*: the training backend, with",
-        "each run setting",
-        "that is not a new run's default (`bfloat16` matrix products; `flaxinit`: sbx with flax's network",
-        "initialisation instead of PyTorch's). Rows of different presets, protocols, backends, run settings or",
-        "dynamics are different entries, and results of different presets are not comparable.",
-        "",
-        "Add your own: train the seeds with `ppb train`, then `python -m baselines.leaderboard add RUN_DIR...`;",
-        "reproduce an entry: `python -m baselines.leaderboard reproduce SPEC` (`specs/`).",
-        "",
+def _rows_table(rows: Sequence[dict[str, Any]], with_why: bool = False) -> list[str]:
+    """The Markdown table of ``rows``; ``with_why`` adds the column that says why an entry is stale."""
+    header = (
         "| env | thresholds | strategy | preset | steps | protocol | backend | dynamics | seeds "
         "| max success (mean ± std) | max success IQM [95% CI] | last success IQM [95% CI] "
-        "| final-step success (last eval) | steps to level | commit | spec |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+        "| mean success over evaluations IQM [95% CI] | final-step success (last eval) | steps to level "
+        "| commit | spec |"
+    )
+    lines = [header + (" stale because |" if with_why else ""), "|---" * (18 if with_why else 17) + "|"]
     for row in rows:
         dirty = " (dirty)" if row["dirty"] == "yes" else ""
         lines.append(
@@ -347,22 +356,47 @@ def render_readme(
             f"| {row['max_success_mean']:.2f} ± {row['max_success_std']:.2f} "
             f"| {_row_interval(row, 'max_success_iqm')} "
             f"| {_row_interval(row, 'last_success_iqm')} "
+            f"| {_row_interval(row, 'mean_success_iqm')} "
             f"| {row['last_final_step_success_mean']:.2f} ± {row['last_final_step_success_std']:.2f} "
             f"| {row['steps_to_level_mean_curve']} (level {row['success_level']}; per seed "
             f"{row['steps_to_level_per_seed']}) | {row['commit']}{dirty} | {row['spec'] or '-'} |"
+            + (f" {row['stale']} |" if with_why else "")
         )
+    return lines
+
+
+def render_readme(
+    rows: Sequence[dict[str, Any]],
+    compared: Sequence[dict[str, Any]],
+    aggregate: dict[str, tuple[dict[str, tuple[float, float, float]], _Pool]],
+    figures: Sequence[str],
+) -> str:
+    """``leaderboard/README.md``: the rows (current, then stale), the comparisons, the aggregate (per pool,
+    each strategy's IQM with its interval, and the pool) and the figure links."""
+    lines = (resources.files("baselines") / "templates" / "leaderboard_head.md").read_text("utf-8").splitlines()
+    lines += _rows_table([row for row in rows if not row["stale"]])
+    stale = [row for row in rows if row["stale"]]
+    if stale:
+        lines += ["", "Stale entries, trained on other dynamics than today's envs (each with why):", ""]
+        lines += _rows_table(stale, with_why=True)
     if compared:
         lines += [
             "",
-            f"Probability of improvement over `{REFERENCE_STRATEGY}` on max success (rliable; the probability",
-            "that a run of the strategy beats a run of the reference on the same task, ties counting half):",
+            f"Probability of improvement over `{REFERENCE_STRATEGY}` (rliable; the probability that a run of the",
+            "strategy beats a run of the reference on the same task, ties counting half), on max success and on",
+            f"the mean success over evaluations. A claim needs at least {MIN_SEEDS_FOR_A_CLAIM} seeds a side:",
+            "comparisons with fewer say so.",
             "",
-            "| comparison | strategy | P(strategy > future) [95% CI] |",
-            "|---|---|---|",
+            f"| comparison | strategy | seeds (strategy / {REFERENCE_STRATEGY}) "
+            "| P(strategy > future), max success [95% CI] | P(strategy > future), mean success [95% CI] |",
+            "|---|---|---|---|---|",
         ]
-        lines += [
-            f"| {c['group']} | {c['strategy']} | {_interval_text(c['p'], c['low'], c['high'])} |" for c in compared
-        ]
+        for c in compared:
+            few = " (too few for a claim)" if min(c["seeds"]) < MIN_SEEDS_FOR_A_CLAIM else ""
+            lines.append(
+                f"| {c['group']} | {c['strategy']} | {c['seeds'][0]} / {c['seeds'][1]}{few} "
+                f"| {_interval_text(*c['max'])} | {_interval_text(*c['mean'])} |"
+            )
     if aggregate:
         lines += [
             "",
@@ -393,7 +427,8 @@ def render_readme(
 class _Outputs:
     """Everything the evidence generates, and the evidence's problems."""
 
-    entries: list[Entry]
+    entries: list[Entry]  # stale ones included
+    current: list[Entry]  # the entries comparisons, aggregates and figures are made of
     problems: list[str]
     csv_text: str
     readme: str
@@ -402,16 +437,18 @@ class _Outputs:
 
 
 def _outputs(board: Path) -> _Outputs:
+    """What the evidence generates. Stale entries have rows of their own and take part in nothing else."""
     from baselines.statistics import aggregate_iqm
 
     entries, problems = read_entries(board / "evidence")
     rows = rows_from_entries(entries)
-    pools = _aggregate_scores(entries)
+    current = [entry for entry in entries if not entry.stale]
+    pools = _aggregate_scores(current)
     aggregate = {name: (aggregate_iqm(pool.scores), pool) for name, pool in pools.items()}
-    figures = [f"{_group_slug(group)}.png" for group in _groups(entries).values()]
+    figures = [f"{_group_slug(group)}.png" for group in _groups(current).values()]
     figures += [_profile_name(name) for name in pools]
-    readme = render_readme(rows, comparisons(entries), aggregate, figures)
-    return _Outputs(entries, problems, _csv_text(rows), readme, pools, figures)
+    readme = render_readme(rows, comparisons(current), aggregate, figures)
+    return _Outputs(entries, current, problems, _csv_text(rows), readme, pools, figures)
 
 
 def _plot_figures(board: Path, entries: Sequence[Entry], pools: dict[str, _Pool]) -> None:
@@ -522,7 +559,7 @@ def render_outputs(board: Path) -> None:
     _refuse_problems(outputs.problems)
     atomic_write_text(board / "results.csv", outputs.csv_text)
     atomic_write_text(board / "README.md", outputs.readme)
-    _plot_figures(board, outputs.entries, outputs.pools)
+    _plot_figures(board, outputs.current, outputs.pools)
 
 
 def _today_fingerprints(entries: Sequence[Entry]) -> dict[str, str]:
@@ -533,9 +570,16 @@ def _today_fingerprints(entries: Sequence[Entry]) -> dict[str, str]:
     }
 
 
+def _other_dynamics(entry: Entry, today: dict[str, str]) -> str:
+    """How ``entry``'s dynamics differ from today's env ("" where they do not)."""
+    recorded, now = entry.key["dynamics_fingerprint"], today[entry.key["env_id"]]
+    return "" if recorded == now else f"dynamics {recorded}, today's {entry.key['env_id']} has {now}"
+
+
 def verify(board: Path) -> tuple[list[str], list[str]]:
-    """``(problems, stale)``: every disagreement between the evidence and the generated files, and the
-    entries whose dynamics fingerprint differs from today's envs."""
+    """``(problems, stale)``: every disagreement between the evidence and the generated files, every entry
+    whose dynamics differ from today's envs without being marked stale (or is marked stale and does not),
+    and the entries on other dynamics, each with how they differ."""
     outputs = _outputs(board)
     entries, problems = outputs.entries, outputs.problems
     for name, text in (("results.csv", outputs.csv_text), ("README.md", outputs.readme)):
@@ -550,13 +594,36 @@ def verify(board: Path) -> tuple[list[str], list[str]]:
         if any(_is_dirty(commit) for commit in commits) and not entry.allow_dirty:
             problems.append(f"{entry.name}: dirty or unknown commit {sorted(commits)} without allow_dirty")
     today = _today_fingerprints(entries)
-    stale = [
-        f"{entry.name}: dynamics {entry.key['dynamics_fingerprint']}, today's {entry.key['env_id']} has "
-        f"{today[entry.key['env_id']]}"
-        for entry in entries
-        if entry.key["dynamics_fingerprint"] != today[entry.key["env_id"]]
-    ]
+    stale = []
+    for entry in entries:
+        differs = _other_dynamics(entry, today)
+        if differs:
+            stale.append(f"{entry.name}: {differs}")
+        if differs and not entry.stale:
+            problems.append(
+                f"{entry.name}: trained on {differs}: rerun it (`reproduce`), or mark it stale (`retire`)"
+            )
+        elif entry.stale and not differs:
+            problems.append(f"{entry.name}: marked stale ({entry.stale}) but its dynamics are today's")
     return problems, stale
+
+
+def retire(board: Path, names: Sequence[str], why: str) -> list[Entry]:
+    """Mark the entries ``names`` name as stale, with ``why``: each must be trained on other dynamics than
+    today's envs. Re-renders; returns the entries marked."""
+    if not why.strip():
+        raise UserError("--why: say why the entries are stale (what their dynamics were)")
+    chosen = chosen_entries(board, names)
+    today = _today_fingerprints(chosen)
+    current = [entry.name for entry in chosen if not _other_dynamics(entry, today)]
+    if current:
+        raise UserError(f"on today's dynamics, so not stale: {', '.join(current)}")
+    for entry in chosen:
+        meta_file = board / "evidence" / entry.name / "entry.json"
+        meta = json.loads(meta_file.read_text(encoding="utf-8"))
+        atomic_write_json(meta_file, {**meta, "stale": why.strip()})
+    render_outputs(board)
+    return chosen
 
 
 # -- adding runs ---------------------------------------------------------------------------------------------
@@ -663,6 +730,19 @@ def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
     return []
 
 
+def _dynamics_problems(run: RunDir, doc: dict[str, Any]) -> list[str]:
+    """How the dynamics ``run`` recorded differ from today's env of its id (empty where they do not)."""
+    from baselines.provenance import dynamics
+
+    key = entry_key(doc)
+    return [
+        f"{run.path}: provenance.{name}: {key[name]!r}, today's {key['env_id']} has {value!r} (trained on other "
+        "dynamics: add it where those are installed)"
+        for name, value in dynamics(key["env_id"]).items()
+        if key[name] != value
+    ]
+
+
 def validate_runs(
     runs: Sequence[RunDir], spec: tuple[str, dict[str, Any]] | None, allow_dirty: bool, device: str = "cpu"
 ) -> list[dict[str, Any]]:
@@ -689,6 +769,8 @@ def validate_runs(
             problems.append(str(error))
             continue
         found = check_evidence(doc, str(run.path))
+        if not found:
+            found += _dynamics_problems(run, doc)
         if not allow_dirty:
             found += [
                 f"{run.path}: {field}: {commit} is dirty or unknown (--allow-dirty to add it)"
@@ -865,6 +947,100 @@ def reproduce(
             print(f"added {name}: seeds {' '.join(str(d['config']['seed']) for d in entry.seeds)}")
 
 
+def _committed_entry(board: Path, name: str, spec: dict[str, Any]) -> Entry:
+    """The current entry that spec ``name`` added, on today's dynamics (:class:`UserError` if there is none)."""
+    from baselines.provenance import dynamics
+
+    entries, problems = read_entries(board / "evidence")
+    _refuse_problems(problems)
+    today = dynamics(spec["env_id"])["dynamics_fingerprint"]
+    found = [e for e in entries if e.spec == name and not e.stale and e.key["dynamics_fingerprint"] == today]
+    if not found:
+        raise UserError(f"spec {name}: the leaderboard has no entry of it on today's dynamics to check against")
+    return found[0]
+
+
+def check_reproduction(
+    board: Path,
+    specs: Sequence[str],
+    runs_root: Path,
+    executor: argparse.Namespace,
+    seeds: Sequence[int] | None = None,
+    until: int | None = None,
+    report: Path | None = None,
+) -> bool:
+    """Retrain seeds of each spec's committed entry (``seeds``, else all of its seeds; the first ``until``
+    env steps of each, else the whole budget) under ``runs_root/check`` and print, seed by seed, how closely
+    they agree with the committed evidence (:mod:`baselines.agreement`), and, with ``report``, write that
+    with the machines of both sides to a Markdown file. Nothing is added to the leaderboard. True where every
+    seed is within :data:`~baselines.agreement.TOLERANCE`."""
+    from baselines import sweep
+    from baselines.agreement import agreement, agreement_table, machine_text
+    from baselines.provenance import utc_now
+
+    sweep.check_executor(executor)
+    planned = []
+    for name in specs:
+        name, spec = load_spec(board, name)
+        entry = _committed_entry(board, name, spec)
+        held = {doc["config"]["seed"]: doc for doc in entry.seeds}
+        chosen = sorted(held) if seeds is None else list(seeds)
+        if missing := [seed for seed in chosen if seed not in held]:
+            raise UserError(
+                f"entry {entry.name} has no seed {', '.join(map(str, missing))} (it has {sorted(held)})"
+            )
+        budget = spec["timesteps"] if until is None else until
+        eval_freq = spec.get("eval_freq", _DEFAULTS["eval_freq"])
+        if not 0 < budget <= spec["timesteps"] or budget % eval_freq:
+            raise UserError(
+                f"--until {until}: must be a multiple of spec {name}'s evaluation period {eval_freq}, at most its "
+                f"budget {spec['timesteps']}"
+            )
+        folder = runs_root / "check" / (name if until is None else f"{name}_until{until}")
+        for seed in chosen:
+            run = _spec_run({**spec, "timesteps": budget}, seed, folder / f"seed{seed}")
+            planned.append((name, entry, held[seed], run))
+    todo = [run for *_, run in planned if run.state != "done"]
+    if todo:
+        print(f"{len(todo)} runs to train (each logs to <run dir>.log):", flush=True)
+        print("\n".join(f"  {run.path}" for run in todo), flush=True)
+        failed = sweep.train_runs(todo, executor, runs_root, sweep.Progress(todo, 0, 0, label="check"))
+        if failed:
+            raise UserError("training failed for " + ", ".join(f"{path} ({why})" for path, why in failed.items()))
+    ok, sections = True, []
+    for name in dict.fromkeys(name for name, *_ in planned):
+        rows = [(entry, doc, run) for spec_name, entry, doc, run in planned if spec_name == name]
+        entry = rows[0][0]
+        found = [
+            agreement(
+                doc["config"]["seed"],
+                doc["evaluations"],
+                RunDir(run.path).read_metrics()["evaluations"],
+                doc["config"]["eval_freq"],
+                entry.success_level,
+            )
+            for _, doc, run in rows
+        ]
+        ok = ok and not any(a.outside() for a in found)
+        machines = [
+            f"- seed {doc['config']['seed']}: committed on {machine_text(doc['provenance']['hardware'])}; "
+            f"rerun on {machine_text(RunDir(run.path).read_config_json()['hardware'])}"
+            for _, doc, run in rows
+        ]
+        sections.append(
+            f"### `{name}` (committed / rerun)\n\nEntry `{entry.name}`.\n\n"
+            + agreement_table(found, entry.success_level)
+            + "\n"
+            + "\n".join(machines)
+            + "\n"
+        )
+        print("\n" + sections[-1], end="")
+    if report is not None:
+        atomic_write_text(report, f"Checked {utc_now()[:10]} with `reproduce --check`.\n\n" + "\n".join(sections))
+        print(f"wrote {report}")
+    return ok
+
+
 # -- command line -------------------------------------------------------------------------------------------
 def _command(args: argparse.Namespace) -> int:
     board = Path(args.dir)
@@ -872,20 +1048,33 @@ def _command(args: argparse.Namespace) -> int:
         from baselines.sweep import parse_seeds
 
         seeds = parse_seeds(args.seeds) if args.seeds else None
+        if args.check:
+            report = Path(args.report) if args.report else None
+            reproduced = check_reproduction(
+                board, args.specs, Path(args.runs_root), args, seeds, args.until, report
+            )
+            print("every seed reproduces" if reproduced else "some seeds are outside the tolerance", flush=True)
+            return 0 if reproduced else 1
+        if args.until is not None or args.report:
+            raise UserError("--until and --report go with --check")
         reproduce(board, args.specs, Path(args.runs_root), args, args.allow_dirty, seeds)
     elif args.command == "add":
         entry = add_runs(board, [RunDir(path) for path in args.run_dirs], args.spec, args.level, args.allow_dirty)
         print(f"added to {entry.name}: seeds {' '.join(str(doc['config']['seed']) for doc in entry.seeds)}")
     elif args.command == "verify":
         problems, stale = verify(board)
-        for line in stale:
-            print(f"stale: {line}")
+        n_entries = len(read_entries(board / "evidence")[0])
+        if stale:
+            print(f"{len(stale)} of {n_entries} entries are on other dynamics than today's envs:")
+            print("\n".join(f"  stale: {line}" for line in stale))
         if problems:
             print("verify failed:\n  " + "\n  ".join(problems), file=sys.stderr)
             return 1
-        n_entries = len(read_entries(board / "evidence")[0])
         print(f"verified {n_entries} entries: every row agrees with its evidence ({len(stale)} stale)")
         return 0
+    elif args.command == "retire":
+        marked = retire(board, args.entries, args.why)
+        print(f"marked stale: {', '.join(entry.name for entry in marked)}")
     elif args.command == "plot":
         plot_entries(board, args.entries, Path(args.out), args.metric)
         print(f"wrote {args.out}")
@@ -917,6 +1106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m baselines.leaderboard", description=__doc__.splitlines()[0])
     parser.add_argument("--dir", default="leaderboard", help="leaderboard directory (default ./leaderboard)")
     commands = parser.add_subparsers(dest="command", required=True)
+    entry_help = "entry directory name (or path) in DIR/evidence, or the name of the spec it was added under"
     rep = commands.add_parser("reproduce", help="train the seeds of specs, then add their entries")
     rep.add_argument("specs", nargs="+", metavar="SPEC", help="spec file, or name of one in DIR/specs")
     rep.add_argument("--runs-root", default="runs/leaderboard", help="where run directories go")
@@ -924,6 +1114,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--seeds", help="train only these of each spec's seeds, a range 0-2 or a list 1,2 (default: all of them)"
     )
     rep.add_argument("--allow-dirty", action="store_true", help="accept runs from a dirty or unknown commit")
+    rep.add_argument(
+        "--check",
+        action="store_true",
+        help="retrain seeds of the committed entry under RUNS_ROOT/check and report seed by seed how they agree "
+        "with its evidence (exit 1 outside the tolerance); adds nothing",
+    )
+    rep.add_argument(
+        "--until",
+        type=int,
+        metavar="STEPS",
+        help="with --check: retrain and compare only the first STEPS env steps",
+    )
+    rep.add_argument("--report", metavar="FILE.md", help="with --check: also write the comparison to FILE.md")
     add_executor_arguments(rep)
     add = commands.add_parser("add", help="add finished runs (one configuration, one or more seeds)")
     add.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
@@ -938,6 +1141,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     commands.add_parser("verify", help="recompute every row from the evidence; exit 0 only if all agree")
     commands.add_parser("render", help="regenerate results.csv, README.md and figures/ from the evidence")
+    retire_parser = commands.add_parser(
+        "retire",
+        help="mark entries trained on other dynamics than today's envs as stale (their own table, no comparisons)",
+    )
+    retire_parser.add_argument("entries", nargs="+", metavar="ENTRY", help=entry_help)
+    retire_parser.add_argument("--why", required=True, help="what their dynamics were (shown beside them)")
     commands.add_parser(
         "regroup",
         help="move seed files into the entry directories their configuration names (merging entries), then "
@@ -946,7 +1155,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     plot = commands.add_parser(
         "plot", help="one figure of chosen entries' learning curves (across backends, dynamics, presets)"
     )
-    entry_help = "entry directory name (or path) in DIR/evidence, or the name of the spec it was added under"
     plot.add_argument("entries", nargs="+", metavar="ENTRY", help=entry_help)
     add_figure_arguments(plot)
     seeds = commands.add_parser(

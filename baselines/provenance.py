@@ -10,7 +10,16 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-__all__ = ["cpu_model", "dynamics", "git_commit", "hardware", "package_versions", "recorded_dynamics", "utc_now"]
+__all__ = [
+    "cpu_model",
+    "dynamics",
+    "git_commit",
+    "hardware",
+    "numerics",
+    "package_versions",
+    "recorded_dynamics",
+    "utc_now",
+]
 
 _PACKAGES = (
     "panda-precision-bench",
@@ -19,6 +28,8 @@ _PACKAGES = (
     "torch",
     "gymnasium",
     "mujoco",
+    # the robot's URDF and meshes
+    "example-robot-data",
     # the end-effector controller's IK and its QP solver
     "mink",
     "daqp",
@@ -60,25 +71,65 @@ def recorded_dynamics(env_id: str, record: Mapping[str, Any]) -> dict[str, objec
     return {"dynamics_fingerprint": fingerprint, "max_episode_steps": record.get("max_episode_steps")}
 
 
-def cpu_model() -> str:
-    """The CPU's model name (Linux ``/proc/cpuinfo``), else what :mod:`platform` says, else ``"unknown"``."""
+def _cpuinfo() -> dict[str, str]:
+    """The first processor's fields of Linux's ``/proc/cpuinfo`` (empty elsewhere)."""
     cpuinfo = Path("/proc/cpuinfo")
+    fields: dict[str, str] = {}
     if cpuinfo.exists():
         for line in cpuinfo.read_text(errors="replace").splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or "unknown"
+            if not line.strip():
+                break
+            name, _, value = line.partition(":")
+            fields[name.strip()] = value.strip()
+    return fields
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux ``/proc/cpuinfo``), else what :mod:`platform` says, else ``"unknown"``."""
+    return _cpuinfo().get("model name") or platform.processor() or "unknown"
+
+
+#: Instruction-set features that change floating-point results (other kernels, other summation orders, fused
+#: multiply-adds, bfloat16 units), by their ``/proc/cpuinfo`` flag.
+NUMERIC_FEATURES = ("fma", "avx2", "avx512f", "avx512_bf16", "amx_bf16", "amx_tile")
+
+
+def numerics() -> dict[str, object]:
+    """What tells two machines' floating-point results apart beside the package versions: the CPU (model
+    name, family, model and stepping, which tell generations apart where the name does not), its features of
+    :data:`NUMERIC_FEATURES`, the BLAS libraries in use with the kernel each picked for this CPU and its
+    thread count, and the thread settings of XLA and OpenMP."""
+    import os
+
+    import threadpoolctl
+
+    info = _cpuinfo()
+    flags = set(info.get("flags", "").split())
+    blas = [
+        {key: pool.get(key) for key in ("internal_api", "version", "architecture", "num_threads")}
+        for pool in threadpoolctl.threadpool_info()
+        if pool.get("user_api") == "blas"
+    ]
+    variables = ("XLA_FLAGS", "PJRT_NPROC", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OPENBLAS_CORETYPE")
+    return {
+        "cpu": cpu_model(),
+        "cpu_id": "/".join(info.get(key, "?") for key in ("cpu family", "model", "stepping")),
+        "cpu_features": [feature for feature in NUMERIC_FEATURES if feature in flags],
+        "blas": blas,
+        "threads": {name: os.environ.get(name) for name in variables},
+    }
 
 
 def hardware() -> dict[str, object]:
-    """The machine a run trains on: CPU model, core count, torch's thread count and the platform."""
+    """The machine a run trains on: :func:`numerics`, core count, torch's thread count, the GPU and the
+    platform."""
     import os
 
     import torch
 
     gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
     return {
-        "cpu": cpu_model(),
+        **numerics(),
         "cores": os.cpu_count(),
         "torch_threads": torch.get_num_threads(),
         "gpu": gpu,

@@ -289,10 +289,9 @@ def _train_env(config: RunConfig) -> VecEnv:
 def _software_and_machine(model: TQC, backend: str) -> dict[str, Any]:
     """What a run records of the code, packages and machine that train it: at its start, and again at each
     resume (a resumed run may continue on another commit, machine or thread count)."""
-    threads = {"xla_flags": os.environ.get("XLA_FLAGS"), "pjrt_nproc": os.environ.get("PJRT_NPROC")}
     return {
         "device": _device(model, backend),
-        "hardware": {**hardware(), **(threads if backend == "sbx" else {})},
+        "hardware": hardware(),
         "versions": package_versions(),
         "commit": git_commit(),
     }

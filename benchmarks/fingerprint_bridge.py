@@ -1,34 +1,44 @@
-"""Check (or write) the bridge table from fingerprints of recipe version 1 to today's recipe.
+"""Check (or write) the bridge table from fingerprints of earlier recipes to today's recipe.
 
-Recipe version 1 of the dynamics fingerprint rounded floats through NumPy's ``log10`` and ``10 **``, which
-run AVX-512 code on CPUs that have it (an Intel Xeon here) and other code elsewhere (an AMD EPYC, Zen 3): equal
-inputs gave two fingerprints per env, one per kind of CPU. Today's recipe rounds with exact operations only.
-Runs recorded version 1 fingerprints; ``panda_precision_bench/fingerprint_bridge.json`` lists, per env, the
-version 1 fingerprints of today's inputs and the fingerprint they have today, and the leaderboard and
+Runs recorded the fingerprint of the recipe of their day, and two earlier recipes depended on more than the
+dynamics:
+
+* recipe 1 rounded floats through NumPy's ``log10`` and ``10 **``, which run AVX-512 code on CPUs that have it
+  (an Intel Xeon) and other code elsewhere (an AMD EPYC, Zen 3): equal inputs gave two fingerprints per env;
+* recipes 1 and 2 hashed the model fields that MuJoCo derives from the mesh files' paths (``npaths``,
+  ``nbuffer``, ``mesh_pathadr``), so they depended on the length of the path example-robot-data was installed
+  at, too.
+
+``panda_precision_bench/fingerprint_bridge.json`` lists, per env, the fingerprints the earlier recipes give
+today's inputs with the robot's files at a path of the length the committed evidence was made with
+(``description_path_length``), and the fingerprint the same inputs have today. The leaderboard and
 ``--resume`` read recorded fingerprints through it (``panda_precision_bench.fingerprint.current_fingerprint``).
 
-This script computes both recipes' fingerprints of every env twice, in two processes: with NumPy as it is,
-and with NumPy's AVX-512 code paths switched off (``NPY_DISABLE_CPU_FEATURES``) and OpenBLAS on its Haswell
-kernels (``OPENBLAS_CORETYPE``), which is what a CPU without AVX-512 runs (the AMD EPYC's recorded
-fingerprints are this path's). Today's recipe must give one fingerprint for both; each version 1 fingerprint
-must be the table's. On a CPU without AVX-512 only the one path it runs is checked.
+This script computes every recipe's fingerprint of every env in worker processes, with the robot built from a
+``panda_description`` reached through a path of exactly that length (a symbolic link), once with NumPy as it
+is and, on a CPU with AVX-512, once with NumPy's AVX-512 code paths switched off (``NPY_DISABLE_CPU_FEATURES``)
+and OpenBLAS on its Haswell kernels (``OPENBLAS_CORETYPE``), which is what a CPU without AVX-512 runs. Today's
+recipe must give one fingerprint on every path and at every path length; each earlier one must be the
+table's. A fingerprint of a code path this CPU does not run is not checked here; ``--write`` keeps it from
+the table where this CPU's fingerprints of the same env agree with the table.
 
     python benchmarks/fingerprint_bridge.py            # check the committed table: exit 0 if it holds here
     python benchmarks/fingerprint_bridge.py --write    # (re)write it, for the package versions installed
 
-The table holds for the package versions it names (MuJoCo, mink, daqp, NumPy, gymnasium): elsewhere the
-script says so and checks nothing. It describes the dynamics of the commit that wrote it, and stays true when
-the dynamics change later (recipe 1 fingerprints name those dynamics only); check it at that commit then.
+The table holds for the package versions it names: elsewhere the script says so and checks nothing. It
+describes the dynamics of the commit that wrote it, and stays true when the dynamics change later (earlier
+recipes' fingerprints name those dynamics only); check it at that commit then.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -54,26 +64,67 @@ def _canonical_v1(array: np.ndarray) -> bytes:
     return mantissa.tobytes() + scale.tobytes() + np.where(finite, 0, np.sign(array)).astype(np.int8).tobytes()
 
 
+def _names_only(name: str) -> bool:
+    """The model fields recipes 1 and 2 left out: names and paths, and the addresses into the names."""
+    return name.startswith("name_") or name in ("names", "paths")
+
+
+def earlier_recipes(env) -> dict[str, str]:
+    """``{"v1": ..., "v2": ...}``: recipes 1 and 2 of ``env``. They hashed today's components but the file
+    digests, with the model arrays that recipe 3 leaves out, each rounded its own way."""
+    from panda_precision_bench.fingerprint import (
+        Component,
+        _canonical,
+        fingerprint_components,
+        fingerprint_of,
+        model_arrays,
+    )
+
+    components = fingerprint_components(env)
+    labels = [component.label for component in components]
+    after_model = components[labels.index("model_files") + 1 :]  # controller, settings, resets
+    arrays = [("version", None), *model_arrays(env.model, leave_out=_names_only)]
+    found = {}
+    for version, canonical in ((1, _canonical_v1), (2, _canonical)):
+        model = [
+            Component(label, label.encode() + canonical(np.asarray(version if value is None else value)), value)
+            for label, value in arrays
+        ]
+        rest = [
+            c if isinstance(c.value, dict) else Component(c.label, c.label.encode() + canonical(c.value), c.value)
+            for c in after_model
+        ]
+        found[f"v{version}"] = fingerprint_of(model + rest)
+    return found
+
+
 def fingerprints_here() -> dict[str, dict[str, str]]:
-    """``{env_id: {"v1": ..., "today": ...}}`` for every registered env, in this process."""
+    """``{env_id: {"v1": ..., "v2": ..., "today": ...}}`` for every registered env, in this process."""
     import gymnasium as gym
 
     import panda_precision_bench  # noqa: F401  (registers the environments)
-    from panda_precision_bench.fingerprint import fingerprint_components, fingerprint_of
     from panda_precision_bench.registry import TASKS
 
     found = {}
     for env_id in TASKS:
-        components = fingerprint_components(gym.make(env_id).unwrapped)
-        digest = hashlib.sha256()
-        for component in components:
-            if isinstance(component.value, dict):
-                digest.update(component.data)
-            else:
-                value = np.asarray(1) if component.label == "version" else component.value
-                digest.update(component.label.encode() + _canonical_v1(value))
-        found[env_id] = {"v1": digest.hexdigest()[:16], "today": fingerprint_of(components)}
+        env = gym.make(env_id).unwrapped
+        found[env_id] = {**earlier_recipes(env), "today": env.dynamics_fingerprint}
     return found
+
+
+def _description_at_length(length: int, workdir: Path) -> Path:
+    """A symbolic link to the installed ``panda_description`` whose path has ``length`` characters."""
+    from panda_precision_bench.assets import _installed_description_dir
+
+    base = workdir / "d"
+    pad = length - len(str(base)) - 1
+    if pad < 1:
+        sys.exit(f"the temporary directory {workdir} is too long for a path of {length} characters")
+    link = base / ("x" * pad)
+    base.mkdir()
+    link.symlink_to(_installed_description_dir())
+    assert len(str(link)) == length
+    return link
 
 
 def _in_subprocess(settings: dict[str, str]) -> dict[str, dict[str, str]]:
@@ -90,29 +141,58 @@ def _in_subprocess(settings: dict[str, str]) -> dict[str, dict[str, str]]:
     return json.loads(result.stdout)
 
 
-def computed_paths() -> dict[str, dict[str, dict[str, str]]]:
-    """The fingerprints of each NumPy code path this machine can run, by path name."""
+def computed_paths(length: int) -> dict[str, dict[str, dict[str, str]]]:
+    """The fingerprints of each NumPy code path this machine can run, by path name, with the robot's files at
+    a path of ``length`` characters; today's recipe also at the installed path, under ``"installed"``."""
+    from panda_precision_bench.assets import DESCRIPTION_VARIABLE
     from panda_precision_bench.fingerprint import avx2_code_settings
 
     avx2 = avx2_code_settings()
-    if not avx2:
-        return {"avx2": _in_subprocess({})}
-    return {"avx512": _in_subprocess({}), "avx2": _in_subprocess(avx2)}
+    with tempfile.TemporaryDirectory() as workdir:
+        at_length = {DESCRIPTION_VARIABLE: str(_description_at_length(length, Path(workdir)))}
+        if avx2:
+            paths = {"avx512": _in_subprocess(at_length), "avx2": _in_subprocess({**at_length, **avx2})}
+        else:
+            paths = {"avx2": _in_subprocess(at_length)}
+    return {**paths, "installed": _in_subprocess({})}
 
 
-def table_from(paths: dict[str, dict[str, dict[str, str]]], versions: dict[str, str]) -> dict[str, Any]:
-    """The bridge table of ``paths`` (each must agree on today's fingerprints)."""
-    envs = {}
-    for env_id in next(iter(paths.values())):
-        today = {found[env_id]["today"] for found in paths.values()}
-        if len(today) != 1:
-            sys.exit(f"{env_id}: today's recipe gives {sorted(today)} on NumPy's code paths: not CPU-independent")
-        earlier = {found[env_id]["v1"]: f"recipe 1, {_PATHS[path]}" for path, found in paths.items()}
-        envs[env_id] = {"fingerprint": today.pop(), "earlier": earlier}
+def _descriptions(path: str, length: int) -> dict[str, str]:
     return {
-        "about": "Fingerprints of recipe version 1 (left) are the same inputs as today's fingerprint of the env; "
+        "v1": f"recipe 1, {_PATHS[path]}, model files at a path of {length} characters",
+        "v2": f"recipe 2, model files at a path of {length} characters",
+    }
+
+
+def _today(paths: dict[str, dict[str, dict[str, str]]], env_id: str) -> str:
+    today = {found[env_id]["today"] for found in paths.values()}
+    if len(today) != 1:
+        sys.exit(f"{env_id}: today's recipe gives {sorted(today)} on these code paths and install paths")
+    return today.pop()
+
+
+def table_from(
+    paths: dict[str, dict[str, dict[str, str]]], versions: dict[str, str], length: int, previous: dict[str, Any]
+) -> dict[str, Any]:
+    """The bridge table of ``paths``, keeping ``previous``'s fingerprints of code paths not computed here
+    where the ones computed here for the same env are in ``previous``."""
+    envs = {}
+    for env_id in paths["installed"]:
+        earlier = {}
+        for path, found in paths.items():
+            if path != "installed":
+                earlier.update({found[env_id][v]: text for v, text in _descriptions(path, length).items()})
+        known = previous.get("envs", {}).get(env_id, {}).get("earlier", {})
+        if all(fingerprint in known for fingerprint in earlier if "recipe 1" in earlier[fingerprint]):
+            for path in set(_PATHS) - set(paths):  # checked where it was written
+                text = _descriptions(path, length)["v1"]
+                earlier.update({f: text for f, said in known.items() if _PATHS[path] in said})
+        envs[env_id] = {"fingerprint": _today(paths, env_id), "earlier": dict(sorted(earlier.items()))}
+    return {
+        "about": "Fingerprints of earlier recipes (left) are the same inputs as today's fingerprint of the env; "
         "written and checked by benchmarks/fingerprint_bridge.py",
         "versions": versions,
+        "description_path_length": length,
         "envs": envs,
     }
 
@@ -120,23 +200,32 @@ def table_from(paths: dict[str, dict[str, dict[str, str]]], versions: dict[str, 
 def check(table: dict[str, Any], paths: dict[str, dict[str, dict[str, str]]]) -> list[str]:
     """Every way the committed ``table`` disagrees with the fingerprints computed here."""
     problems = []
-    for path, found in paths.items():
-        for env_id, fingerprints in found.items():
-            row = table["envs"].get(env_id)
-            if row is None:
-                problems.append(f"{env_id}: not in the table")
+    length = table["description_path_length"]
+    for env_id in paths["installed"]:
+        row = table["envs"].get(env_id)
+        if row is None:
+            problems.append(f"{env_id}: not in the table")
+            continue
+        if _today(paths, env_id) != row["fingerprint"]:
+            problems.append(f"{env_id}: today {_today(paths, env_id)}, the table {row['fingerprint']}")
+        for path, found in paths.items():
+            if path == "installed":
                 continue
-            where = f"{env_id} ({_PATHS[path]})"
-            if fingerprints["today"] != row["fingerprint"]:
-                problems.append(f"{where}: today {fingerprints['today']}, the table {row['fingerprint']}")
-            if row["earlier"].get(fingerprints["v1"]) != f"recipe 1, {_PATHS[path]}":
-                problems.append(f"{where}: recipe 1 gives {fingerprints['v1']}, not in the table as that path")
+            for version, text in _descriptions(path, length).items():
+                if row["earlier"].get(found[env_id][version]) != text:
+                    problems.append(f"{env_id}: {text} gives {found[env_id][version]}, not in the table as that")
     return problems
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--write", action="store_true", help="write the table instead of checking it")
+    parser.add_argument(
+        "--path-length",
+        type=int,
+        help="with --write: the length of the panda_description path the evidence was made with "
+        "(default: the table's)",
+    )
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -148,18 +237,20 @@ def main() -> None:
     from panda_precision_bench.fingerprint import BRIDGE_FILE, DYNAMICS_PACKAGES
 
     versions = {name: package_versions().get(name, "absent") for name in DYNAMICS_PACKAGES}
-    paths = computed_paths()
-    print(f"NumPy code paths computed here: {', '.join(_PATHS[path] for path in paths)}")
-    for env_id in paths[next(iter(paths))]:
-        cells = "  ".join(f"{path} v1 {found[env_id]['v1']}" for path, found in paths.items())
-        print(f"{env_id:28} today {paths[next(iter(paths))][env_id]['today']}  {cells}")
+    table = json.loads(BRIDGE_FILE.read_text(encoding="utf-8"))
+    length = args.path_length or table["description_path_length"]
+    paths = computed_paths(length)
+    print(f"NumPy code paths computed here: {', '.join(_PATHS[p] for p in paths if p != 'installed')}")
+    print(f"earlier recipes with the robot's files at a path of {length} characters")
+    for env_id, found in paths["installed"].items():
+        cells = "  ".join(
+            f"{p} v1 {f[env_id]['v1']} v2 {f[env_id]['v2']}" for p, f in paths.items() if p != "installed"
+        )
+        print(f"{env_id:28} today {found['today']}  {cells}")
     if args.write:
-        if len(paths) < 2:
-            sys.exit("this CPU runs one of NumPy's code paths only: write the table on a CPU with AVX-512")
-        atomic_write_text(BRIDGE_FILE, json.dumps(table_from(paths, versions), indent=2) + "\n")
+        atomic_write_text(BRIDGE_FILE, json.dumps(table_from(paths, versions, length, table), indent=2) + "\n")
         print(f"wrote {BRIDGE_FILE}")
         return
-    table = json.loads(BRIDGE_FILE.read_text(encoding="utf-8"))
     if table["versions"] != versions:
         sys.exit(f"the table is for {table['versions']}, this install has {versions}: nothing checked")
     problems = check(table, paths)

@@ -2,9 +2,12 @@
 
 The fingerprint is a SHA-256 (first 16 hex digits) over everything that changes a seeded trajectory:
 
-* the compiled MuJoCo model, every numeric array and option (names and file paths left out, so that the
-  install location does not matter; floats rounded to 40 bits below each array's largest magnitude, so that
-  the last bits of compiled inertias and the noise of computed zeros do not either);
+* the compiled MuJoCo model, every numeric array and option, floats rounded to 40 bits below each array's
+  largest magnitude (so that the last bits of compiled inertias and the noise of computed zeros do not
+  matter). Names and file paths are left out, and so is every field derived from them (addresses into the
+  name and path buffers, their sizes, the buffer's size): they say where the files lie, not what they hold;
+* the content of the files the robot is compiled from (example-robot-data's URDF and the collision meshes it
+  names), by SHA-256, labelled by their path inside the package;
 * the controller's parameters: control period, workspace, task costs and damping, solver, joint limits;
 * the env's parameters: step sizes, substeps, gripper and yaw settings, reward type, termination, and the
   version of what a step reads from the state (``env.STATE_READOUT_VERSION``);
@@ -16,11 +19,11 @@ Thresholds and the episode length are left out: they are the protocol, which a r
 fingerprint (the episode length lives in gymnasium's ``TimeLimit`` wrapper, outside the env).
 
 The rounding is exact binary arithmetic (``frexp``, ``ldexp``, ``rint``), never a math library call, so equal
-inputs give equal fingerprints on every CPU. Recipe version 1 rounded to 10 significant digits through
-``log10`` and ``10 **``, which NumPy computes with AVX-512 code on CPUs that have it: one fingerprint on an
-Intel Xeon, another on an AMD EPYC, for inputs equal to the bit. :func:`current_fingerprint` reads such
-earlier fingerprints through the committed bridge table (``fingerprint_bridge.json``, checked by
-``benchmarks/fingerprint_bridge.py``).
+inputs give equal fingerprints on every CPU and at every install path. Fingerprints of earlier recipes
+(recipe 1 rounded through NumPy's ``log10``, which depends on the CPU's SIMD code; recipe 2 hashed the
+path-derived fields, which depend on the install path's length) are read in today's recipe through the
+committed bridge table (``fingerprint_bridge.json``, checked by ``benchmarks/fingerprint_bridge.py``):
+:func:`current_fingerprint`.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -41,13 +45,19 @@ if TYPE_CHECKING:
 
 #: Bump when the fingerprint's recipe changes (never for a change of the dynamics themselves), and bridge
 #: the earlier recipe's fingerprints (``benchmarks/fingerprint_bridge.py``).
-FINGERPRINT_VERSION = 2
+FINGERPRINT_VERSION = 3
 _RESET_SEEDS = range(5)
 #: Bits kept below each float array's largest magnitude: about 12 significant digits at that magnitude.
 _KEPT_BITS = 40
 BRIDGE_FILE = Path(__file__).with_name("fingerprint_bridge.json")
-#: The packages whose versions the dynamics depend on (of those a run records).
-DYNAMICS_PACKAGES = ("mujoco", "mink", "daqp", "numpy", "gymnasium")
+#: The packages that shape the model or the controller: the simulator, the robot's description, the IK and its
+#: QP solver. Each is pinned to one version in ``pyproject.toml`` (a test checks it) and recorded by every run.
+MODEL_PACKAGES = ("mujoco", "example-robot-data", "mink", "daqp")
+#: The packages whose versions the dynamics depend on: those above, and the array library and env API
+#: around them (recorded by every run, not pinned: ranges a user's environment must be free to choose).
+DYNAMICS_PACKAGES = (*MODEL_PACKAGES, "numpy", "gymnasium")
+#: Model fields that hold or index names and file paths, or whose value depends on their lengths.
+_NAME_AND_PATH_FIELDS = frozenset({"names", "paths", "names_map", "nnames", "nnames_map", "npaths", "nbuffer"})
 
 
 def _canonical(array: np.ndarray) -> bytes:
@@ -65,12 +75,20 @@ def _canonical(array: np.ndarray) -> bytes:
     return multiples.tobytes() + np.int32(exponent).tobytes() + markers.tobytes()
 
 
-def _model_arrays(model: mujoco.MjModel) -> list[tuple[str, np.ndarray]]:
-    """Every numeric array of ``model`` and of its options, by name; names and paths excluded."""
+def is_name_or_path_field(name: str) -> bool:
+    """Whether the model field ``name`` holds names or paths, points into them (``name_bodyadr``,
+    ``mesh_pathadr``), or has a value that depends on their lengths (``nbuffer``)."""
+    return name in _NAME_AND_PATH_FIELDS or name.startswith("name_") or name.endswith("_pathadr")
+
+
+def model_arrays(
+    model: mujoco.MjModel, leave_out: Callable[[str], bool] = is_name_or_path_field
+) -> list[tuple[str, np.ndarray]]:
+    """Every numeric array of ``model`` and of its options, by name, but those ``leave_out`` names."""
     arrays = []
     for owner, prefix in ((model, ""), (model.opt, "opt.")):
         for name in sorted(dir(owner)):
-            if name.startswith("_") or name.startswith("name_") or name in ("names", "paths"):
+            if name.startswith("_") or leave_out(name):
                 continue
             value = getattr(owner, name)
             if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -78,6 +96,11 @@ def _model_arrays(model: mujoco.MjModel) -> list[tuple[str, np.ndarray]]:
             if isinstance(value, np.ndarray) and value.dtype != object:
                 arrays.append((prefix + name, value))
     return arrays
+
+
+def file_digests(files: dict[str, Path]) -> dict[str, str]:
+    """The SHA-256 (hex) of each file's bytes, by the name ``files`` gives it."""
+    return {name: hashlib.sha256(path.read_bytes()).hexdigest() for name, path in files.items()}
 
 
 @dataclass(frozen=True)
@@ -96,6 +119,7 @@ def fingerprint_components(env: PandaGoalEnv) -> list[Component]:
     installs' components (``benchmarks/fingerprint_parts.py``) says which input makes their fingerprints
     differ."""
     from panda_precision_bench.env import STATE_READOUT_VERSION
+    from panda_precision_bench.robot import model_source_files
 
     env = copy.deepcopy(env)
     components = []
@@ -108,8 +132,9 @@ def fingerprint_components(env: PandaGoalEnv) -> list[Component]:
         components.append(Component(label, json.dumps(value, sort_keys=True).encode(), value))
 
     add("version", FINGERPRINT_VERSION)
-    for name, array in _model_arrays(env.model):
+    for name, array in model_arrays(env.model):
         add(name, array)
+    add_json("model_files", file_digests(model_source_files()))
     controller = env.controller
     add("control_dt", controller.control_dt)
     add("workspace", [controller.workspace.low, controller.workspace.high])

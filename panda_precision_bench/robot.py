@@ -23,6 +23,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -82,19 +83,30 @@ class JointLimits:
     velocity: dict[str, float]
 
 
-def _urdf_text_and_limits() -> tuple[str, JointLimits]:
-    """The URDF, rewritten for MuJoCo's importer, and the joint velocity limits it states.
+@dataclass(frozen=True)
+class _Urdf:
+    """The URDF as MuJoCo's importer reads it, the joint limits it states, and the mesh files it names (in
+    ``meshes/collision``)."""
 
-    Visual ``.dae`` meshes are removed (MuJoCo cannot read Collada): the STL collision meshes are rendered.
-    """
+    text: str
+    limits: JointLimits
+    mesh_files: tuple[str, ...]
+
+
+def _read_urdf() -> _Urdf:
+    """The URDF, rewritten for MuJoCo's importer: visual ``.dae`` meshes are removed (MuJoCo cannot read
+    Collada), so the STL collision meshes are rendered."""
     root_dir = panda_description_dir()
     tree = ET.parse(root_dir / "urdf" / "panda.urdf")
     robot = tree.getroot()
     for link in robot.iter("link"):
         for visual in link.findall("visual"):
             link.remove(visual)
+    mesh_files = []
     for mesh in robot.iter("mesh"):
-        mesh.set("filename", mesh.get("filename").rsplit("/", 1)[-1])
+        name = mesh.get("filename").rsplit("/", 1)[-1]
+        mesh.set("filename", name)
+        mesh_files.append(name)
     velocity = {
         joint.get("name"): float(joint.find("limit").get("velocity"))
         for joint in robot.iter("joint")
@@ -109,17 +121,28 @@ def _urdf_text_and_limits() -> tuple[str, JointLimits]:
         discardvisual="false",
         balanceinertia="true",
     )
-    return ET.tostring(robot, encoding="unicode"), JointLimits(velocity=velocity)
+    return _Urdf(
+        ET.tostring(robot, encoding="unicode"), JointLimits(velocity=velocity), tuple(dict.fromkeys(mesh_files))
+    )
 
 
 @cache
-def _urdf_cached() -> tuple[str, JointLimits]:
-    return _urdf_text_and_limits()
+def _urdf_cached() -> _Urdf:
+    return _read_urdf()
+
+
+def model_source_files() -> dict[str, Path]:
+    """The files of example-robot-data that the Panda's models are compiled from, the URDF and the collision
+    meshes it names, each by its path inside ``panda_description`` (which does not depend on where the
+    package is installed)."""
+    root_dir = panda_description_dir()
+    names = ["urdf/panda.urdf", *(f"meshes/collision/{name}" for name in _urdf_cached().mesh_files)]
+    return {name: root_dir / name for name in names}
 
 
 def joint_velocity_limits() -> dict[str, float]:
     """Velocity limit (rad/s) of each arm joint, from the URDF."""
-    velocity = _urdf_cached()[1].velocity
+    velocity = _urdf_cached().limits.velocity
     return {name: velocity[name] for name in ARM_JOINTS}
 
 
@@ -129,7 +152,7 @@ def build_panda_spec() -> mujoco.MjSpec:
     Robot geoms use ``contype=1, conaffinity=0``: they collide with the world and the objects (which have
     ``conaffinity=1``) but not with each other, which saves most of the collision checks.
     """
-    spec = mujoco.MjSpec.from_string(_urdf_cached()[0])
+    spec = mujoco.MjSpec.from_string(_urdf_cached().text)
     for body in spec.bodies:
         if body.name.startswith("panda_"):
             body.gravcomp = 1.0
@@ -143,7 +166,7 @@ def build_panda_spec() -> mujoco.MjSpec:
             geom.friction = FINGER_PAD_FRICTION
             geom.condim = 4
             geom.priority = 1  # the pad's friction wins over the object's
-    velocity_limits = _urdf_cached()[1].velocity
+    velocity_limits = _urdf_cached().limits.velocity
     for index, name in enumerate(ARM_JOINTS):
         joint = spec.joint(name)
         joint.armature = ARM_ARMATURE

@@ -1,6 +1,9 @@
 """Shared test configuration: headless rendering and the parametrisation over the task registry."""
 
+import contextlib
 import os
+from collections.abc import Iterator
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -27,3 +30,26 @@ def rollout(env: gym.Env, actions: np.ndarray, seed: int) -> list[dict[str, np.n
         observation, *_ = env.step(action)
         observations.append(observation)
     return observations
+
+
+@contextlib.contextmanager
+def robot_description(path: Path) -> Iterator[None]:
+    """Envs made inside build the robot from the ``panda_description`` folder at ``path``."""
+    from panda_precision_bench.assets import DESCRIPTION_VARIABLE
+    from panda_precision_bench.robot import _urdf_cached, build_ik_model
+
+    def forget() -> None:  # the robot's model files are read once per process
+        _urdf_cached.cache_clear()
+        build_ik_model.cache_clear()
+
+    before = os.environ.get(DESCRIPTION_VARIABLE)
+    os.environ[DESCRIPTION_VARIABLE] = str(path)
+    forget()
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ[DESCRIPTION_VARIABLE]
+        else:
+            os.environ[DESCRIPTION_VARIABLE] = before
+        forget()

@@ -92,7 +92,7 @@ def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: 
     config = run.read_config_json()
     assert config["backend"] == "sbx" and config["device"] == "jax:cpu" and config["network_init"] == "torch"
     assert config["versions"]["sbx-rl"] != "not installed" and config["versions"]["jax"] != "not installed"
-    assert config["hardware"]["pjrt_nproc"] == "1"
+    assert config["hardware"]["threads"]["PJRT_NPROC"] == "1"
     assert config["resumes"][0]["at_timesteps"] == 1300
     metrics = run.read_metrics()
     assert metrics["complete"] and [row["timesteps"] for row in metrics["evaluations"]] == [0, 650, 1300, 1500]

@@ -400,7 +400,7 @@ def test_evidence_without_run_settings_reads_as_it_was_made(trained: Path, tmp_p
     ]
 
 
-def test_verify_recomputes_every_row_and_marks_stale_dynamics(
+def test_verify_recomputes_every_row_and_fails_on_stale_dynamics_until_they_are_marked(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     board = tmp_path / "board"
@@ -431,8 +431,30 @@ def test_verify_recomputes_every_row_and_marks_stale_dynamics(
     old_dir.rename(new_dir)
     (new_dir / "seed0.json").write_text(json.dumps(doc))
     assert leaderboard.main(["--dir", str(board), "render"]) == 0
-    assert leaderboard.main(verify) == 0  # stale is marked, not an error
-    assert "stale: PandaReach-v0_" in capsys.readouterr().out
+    assert leaderboard.main(verify) == 1  # a current entry that turned stale
+    captured = capsys.readouterr()
+    assert "1 of 1 entries are on other dynamics than today's envs" in captured.out
+    assert f"{new_dir.name}: trained on dynamics 0123456789abcdef, today's PandaReach-v0 has" in captured.err
+
+    retire = ["--dir", str(board), "retire", new_dir.name, "--why", "made on MuJoCo 0.1"]
+    assert leaderboard.main(retire) == 0
+    assert leaderboard.main(verify) == 0
+    assert f"stale: {new_dir.name}: dynamics 0123456789abcdef" in capsys.readouterr().out
+    readme = (board / "README.md").read_text()
+    stale_table = readme.split("Stale entries")[1]
+    assert "`0123456789abcdef`" in stale_table and "made on MuJoCo 0.1 |" in stale_table
+    assert "`0123456789abcdef`" not in readme.split("Stale entries")[0]  # never mixed with current entries
+    assert [row["stale"] for row in _rows(board)] == ["made on MuJoCo 0.1"]
+
+    # marking is for entries on other dynamics only, and a stale run is not added
+    assert _add(board, str(_copy(trained, "seed1", tmp_path).path)) == 0
+    current = next(p.name for p in (board / "evidence").iterdir() if p.name != new_dir.name)
+    assert leaderboard.main(["--dir", str(board), "retire", current, "--why", "no"]) == 2
+    assert f"on today's dynamics, so not stale: {current}" in capsys.readouterr().err
+    stale_run = _copy(trained, "seed2", tmp_path)
+    _edit_config(stale_run, dynamics_fingerprint="0123456789abcdef")
+    assert _add(board, str(stale_run.path)) == 2
+    assert "provenance.dynamics_fingerprint: '0123456789abcdef', today's PandaReach-v0 has" in capsys.readouterr().err
 
 
 def test_recipe_1_fingerprints_read_as_todays_and_regroup_merges_their_entries(
@@ -592,7 +614,10 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     rows = _rows(board)
     assert sorted(row["dynamics_fingerprint"] == "0" * 16 for row in rows) == [False, True]
     assert all(row["seeds"] == "0 1" for row in rows)
-    assert leaderboard.main(["--dir", str(board), "verify"]) == 0  # the stale entry is reported, not a failure
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 1  # until the stale entry is marked
+    stale_name = next(row["entry"] for row in rows if row["dynamics_fingerprint"] == "0" * 16)
+    assert leaderboard.main(["--dir", str(board), "retire", stale_name, "--why", "test"]) == 0
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
     (board / "specs" / "reach_final.json").write_text(json.dumps({**spec, "eval_episodes": 3}))
     assert leaderboard.main(argv) == 2  # a run of another protocol is never reused
@@ -609,6 +634,50 @@ def _reach_specs(tmp_path: Path, **specs: dict) -> Path:
     for name, fields in specs.items():
         (board / "specs" / f"{name}.json").write_text(json.dumps({**base, **fields}))
     return board
+
+
+def test_reproduce_check_retrains_seeds_and_finds_them_identical_on_this_machine(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = _reach_specs(tmp_path, a={"seeds": [0], "eval_freq": 550, "eval_episodes": 2})
+    common = ["--runs-root", str(tmp_path / "runs"), "--jobs", "1", "--device", "cpu"]
+    assert leaderboard.main(["--dir", str(board), "reproduce", "a", *common, "--allow-dirty"]) == 0
+    capsys.readouterr()
+    check = ["--dir", str(board), "reproduce", "a", "--check", "--seeds", "0", *common]
+    assert leaderboard.main(check) == 0
+    out = capsys.readouterr().out
+    assert "| 0 | 1100 | 1100 |" in out and "| identical |" in out and "every seed reproduces" in out
+    assert RunDir(tmp_path / "runs" / "check" / "a" / "seed0").read_metrics()["complete"]
+    assert leaderboard.main([*check, "--until", "550"]) == 0  # a prefix of the run
+    assert "| 0 | 550 | 550 |" in capsys.readouterr().out
+    assert leaderboard.main([*check, "--until", "500"]) == 2
+    assert "must be a multiple of spec a's evaluation period 550" in capsys.readouterr().err
+    assert leaderboard.main([*check[:-6], "--seeds", "3", *common]) == 2
+    assert "has no seed 3 (it has [0])" in capsys.readouterr().err
+    assert len(_rows(board)) == 1  # a check adds nothing
+
+
+def test_agreement_tells_identical_close_and_parted_runs_apart() -> None:
+    from baselines.agreement import TOLERANCE, agreement
+
+    def evaluations(successes: list[float]) -> list[dict]:
+        return [
+            {"timesteps": 1000 * i, "success_rate": s, "final_success_rate": s, "mean_return": -1.0,
+             "outcomes": [[i, 0, s > 0.5, s > 0.5, -1.0]]}  # fmt: skip
+            for i, s in enumerate(successes)
+        ]
+
+    committed = evaluations([0.0, 0.2, 0.6, 0.9, 1.0, 1.0])
+    same = agreement(0, committed, evaluations([0.0, 0.2, 0.6, 0.9, 1.0, 1.0]), 1000, 0.9)
+    assert same.bit_identical and same.identical_until == 5000 and not same.outside()
+    close = agreement(0, committed, evaluations([0.0, 0.2, 0.5, 0.8, 0.9, 1.0]), 1000, 0.9)
+    assert not close.bit_identical and close.identical_until == 1000
+    assert close.steps_to_level == (3000, 4000) and close.level_gap() == 1 and not close.outside()
+    parted = agreement(0, committed, evaluations([0.0, 0.1, 0.2, 0.3, 0.4, 0.6]), 1000, 0.9)
+    assert parted.steps_to_level == (3000, None)  # never reached counts as one evaluation past the horizon
+    assert [problem.split()[0] for problem in parted.outside()] == list(TOLERANCE)
+    prefix = agreement(0, committed, evaluations([0.0, 0.2, 0.6]), 1000, 0.9)
+    assert prefix.horizon == 2000 and prefix.bit_identical  # compared over the steps both ran
 
 
 def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(

@@ -5,9 +5,11 @@ import copy
 import hashlib
 import os
 import pickle
+import shutil
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -18,7 +20,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from panda_precision_bench import PRECISION_PRESETS, get_spec
 from panda_precision_bench.registry import TASKS
 
-from .conftest import rollout
+from .conftest import robot_description, rollout
 
 
 def _random_actions(env: gym.Env, n: int, seed: int = 0) -> np.ndarray:
@@ -364,6 +366,38 @@ def test_fingerprint_components_say_which_input_changed():
     after = fingerprint_components(env)
     assert [a.label for a, b in zip(before, after, strict=True) if a.data != b.data] == ["geom_friction"]
     assert hashlib.sha256(b"".join(c.data for c in after)).hexdigest()[:16] == env.dynamics_fingerprint
+
+
+def test_fingerprint_does_not_depend_on_where_the_model_files_lie_but_on_what_they_hold(tmp_path: Path):
+    # MuJoCo keeps the mesh files' paths in the model, so the path buffer's size and the addresses into it
+    # depend on the install location's length: the fingerprint leaves them out and hashes the files instead
+    from panda_precision_bench.assets import panda_description_dir
+    from panda_precision_bench.robot import model_source_files
+
+    installed = gym.make("PandaPush-v0").unwrapped
+    longer = tmp_path / ("a-longer-install-path-" * 4) / "panda_description"
+    longer.parent.mkdir()
+    longer.symlink_to(panda_description_dir())
+    copy = tmp_path / "copy"
+    for name, path in model_source_files().items():
+        (copy / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, copy / name)
+
+    def fingerprint(description: Path) -> tuple[str, int]:
+        with robot_description(description):
+            env = gym.make("PandaPush-v0").unwrapped
+            return env.dynamics_fingerprint, env.model.npaths
+
+    through_longer, npaths = fingerprint(longer)
+    assert through_longer == installed.dynamics_fingerprint and npaths != installed.model.npaths
+    assert fingerprint(copy)[0] == installed.dynamics_fingerprint  # equal files elsewhere
+    for name, offset in (("meshes/collision/hand.stl", 10), ("urdf/panda.urdf", 30)):  # STL header, a comment
+        original = (copy / name).read_bytes()
+        changed = bytearray(original)
+        changed[offset] ^= 0x01
+        (copy / name).write_bytes(bytes(changed))
+        assert fingerprint(copy)[0] != installed.dynamics_fingerprint, name
+        (copy / name).write_bytes(original)
 
 
 def test_fingerprint_rounding_ignores_noise_below_the_arrays_scale():
