@@ -21,9 +21,11 @@ __all__ = ["TOLERANCE", "Agreement", "agreement", "agreement_table", "machine_te
 
 #: The largest differences between a rerun on another CPU and the committed seed that still count as a
 #: reproduction: max success rate, steps to the success level (in evaluations), and the mean success rate
-#: over all evaluations (the area under the learning curve). Measured differences are in
-#: ``docs/reproducibility.md``, made by ``benchmarks/reproduce_check.py``.
-TOLERANCE = {"max_success": 0.1, "steps_to_level_evaluations": 2, "mean_success": 0.05}
+#: over all evaluations (the area under the learning curve). Once two runs part they differ as two seeds
+#: do, so the bounds are about the spread between two seeds of one entry (Reach at 5 mm: mean success
+#: within 0.02-0.07 std, steps to 0.9 within 1-5 evaluations). The differences measured are in
+#: ``docs/reproducibility.md``.
+TOLERANCE = {"max_success": 0.1, "steps_to_level_evaluations": 3, "mean_success": 0.1}
 
 
 def _curve(evaluations: Sequence[dict[str, Any]]) -> LearningCurve:

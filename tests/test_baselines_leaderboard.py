@@ -461,12 +461,16 @@ def test_recipe_1_fingerprints_read_as_todays_and_regroup_merges_their_entries(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # two seeds of one configuration recorded under recipe 1 on two kinds of CPU: the bridge table reads both
-    # fingerprints as today's, so `regroup` moves them into one entry; a fingerprint it does not list stays
+    # fingerprints (and recipe 2's, of the install path the evidence was made at) as today's, so `regroup` moves them into one entry; a fingerprint it does not list stays
     from panda_precision_bench.fingerprint import BRIDGE_FILE, current_fingerprint
 
-    (intel, amd) = json.loads(BRIDGE_FILE.read_text())["envs"]["PandaReach-v0"]["earlier"]
+    earlier = json.loads(BRIDGE_FILE.read_text())["envs"]["PandaReach-v0"]["earlier"]
+    (intel,) = [f for f, said in earlier.items() if said.startswith("recipe 1, NumPy with its AVX-512")]
+    (amd,) = [f for f, said in earlier.items() if said.startswith("recipe 1, NumPy without AVX-512")]
+    (recipe_2,) = [f for f, said in earlier.items() if said.startswith("recipe 2")]
     today = current_fingerprint("PandaReach-v0", intel)
-    assert current_fingerprint("PandaReach-v0", amd) == today != intel
+    assert current_fingerprint("PandaReach-v0", amd) == current_fingerprint("PandaReach-v0", recipe_2) == today
+    assert today != intel
     assert current_fingerprint("PandaReach-v0", "0123456789abcdef") == "0123456789abcdef"
     assert current_fingerprint("PandaPush-v0", intel) == intel  # the table is per env
 
@@ -486,6 +490,8 @@ def test_recipe_1_fingerprints_read_as_todays_and_regroup_merges_their_entries(
     assert sorted(path.name.split("_")[-2] for path in evidence.iterdir()) == sorted([today, "0123456789abcdef"])
     merged = evidence / entry_name(entry_key(docs[0]))
     assert sorted(path.name for path in merged.iterdir()) == ["entry.json", "seed0.json", "seed1.json"]
+    unknown = next(path.name for path in evidence.iterdir() if "0123456789abcdef" in path.name)
+    assert leaderboard.main([*board, "retire", unknown, "--why", "other dynamics"]) == 0
     assert leaderboard.main([*board, "verify"]) == 0
     assert sorted(row["seeds"] for row in _rows(tmp_path / "board")) == ["0 1", "2"]
 
@@ -519,9 +525,12 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
     assert _add(board, str(future.path)) == 0
     assert _add(board, str(other.path)) == 0
     readme = (board / "README.md").read_text()
-    best = [max(e["success_rate"] for e in run.read_metrics()["evaluations"]) for run in (other, future)]
-    expected = 1.0 if best[0] > best[1] else 0.5 if best[0] == best[1] else 0.0  # one run each
-    assert f"| next_future | {expected:.2f} [{expected:.2f}, {expected:.2f}] |" in readme
+    cells = []
+    for summary in (max, np.mean):  # max success, and mean success over evaluations
+        a, b = (summary([e["success_rate"] for e in run.read_metrics()["evaluations"]]) for run in (other, future))
+        expected = 1.0 if a > b else 0.5 if a == b else 0.0  # one run each
+        cells.append(f"{expected:.2f} [{expected:.2f}, {expected:.2f}]")
+    assert f"| next_future | 1 / 1 (too few for a claim) | {cells[0]} | {cells[1]} |" in readme
     profile = "performance_profiles_small_sbx.png"  # one per preset and backend, never pooled
     assert profile in readme and (board / "figures" / profile).exists()
 
@@ -667,16 +676,16 @@ def test_agreement_tells_identical_close_and_parted_runs_apart() -> None:
             for i, s in enumerate(successes)
         ]
 
-    committed = evaluations([0.0, 0.2, 0.6, 0.9, 1.0, 1.0])
-    same = agreement(0, committed, evaluations([0.0, 0.2, 0.6, 0.9, 1.0, 1.0]), 1000, 0.9)
-    assert same.bit_identical and same.identical_until == 5000 and not same.outside()
-    close = agreement(0, committed, evaluations([0.0, 0.2, 0.5, 0.8, 0.9, 1.0]), 1000, 0.9)
+    committed = evaluations([0.0, 0.2, 0.9, 0.9, 1.0, 1.0, 1.0])
+    same = agreement(0, committed, evaluations([0.0, 0.2, 0.9, 0.9, 1.0, 1.0, 1.0]), 1000, 0.9)
+    assert same.bit_identical and same.identical_until == 6000 and not same.outside()
+    close = agreement(0, committed, evaluations([0.0, 0.2, 0.6, 0.9, 0.9, 1.0, 1.0]), 1000, 0.9)
     assert not close.bit_identical and close.identical_until == 1000
-    assert close.steps_to_level == (3000, 4000) and close.level_gap() == 1 and not close.outside()
-    parted = agreement(0, committed, evaluations([0.0, 0.1, 0.2, 0.3, 0.4, 0.6]), 1000, 0.9)
-    assert parted.steps_to_level == (3000, None)  # never reached counts as one evaluation past the horizon
+    assert close.steps_to_level == (2000, 3000) and close.level_gap() == 1 and not close.outside()
+    parted = agreement(0, committed, evaluations([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6]), 1000, 0.9)
+    assert parted.steps_to_level == (2000, None) and parted.level_gap() == 5  # never: one past the horizon
     assert [problem.split()[0] for problem in parted.outside()] == list(TOLERANCE)
-    prefix = agreement(0, committed, evaluations([0.0, 0.2, 0.6]), 1000, 0.9)
+    prefix = agreement(0, committed, evaluations([0.0, 0.2, 0.9]), 1000, 0.9)
     assert prefix.horizon == 2000 and prefix.bit_identical  # compared over the steps both ran
 
 

@@ -24,11 +24,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import daqp
-import mink
 import mujoco
 import numpy as np
-from mink.lie import _lie_ops_c as _lie  # mink's compiled SE3 operations, the ones its FrameTask calls
 
+from panda_precision_bench.controllers.mink_adapter import mink
+from panda_precision_bench.controllers.mink_adapter import se3 as _lie  # the SE3 operations mink's FrameTask calls
 from panda_precision_bench.robot import TCP_SITE, build_ik_model, joint_velocity_limits
 
 # IK weights: the TCP pose dominates, the posture only settles the null space (elbow); Levenberg-Marquardt and
