@@ -454,14 +454,16 @@ def test_verify_recomputes_every_row_and_fails_on_stale_dynamics_until_they_are_
     stale_run = _copy(trained, "seed2", tmp_path)
     _edit_config(stale_run, dynamics_fingerprint="0123456789abcdef")
     assert _add(board, str(stale_run.path)) == 2
-    assert "provenance.dynamics_fingerprint: '0123456789abcdef', today's PandaReach-v0 has" in capsys.readouterr().err
+    rejected = capsys.readouterr().err
+    assert "provenance.dynamics_fingerprint: '0123456789abcdef', today's PandaReach-v0 has" in rejected
 
 
 def test_recipe_1_fingerprints_read_as_todays_and_regroup_merges_their_entries(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # two seeds of one configuration recorded under recipe 1 on two kinds of CPU: the bridge table reads both
-    # fingerprints (and recipe 2's, of the install path the evidence was made at) as today's, so `regroup` moves them into one entry; a fingerprint it does not list stays
+    # fingerprints (and recipe 2's, at the install path the evidence was made at) as today's, so `regroup`
+    # moves them into one entry; a fingerprint it does not list stays
     from panda_precision_bench.fingerprint import BRIDGE_FILE, current_fingerprint
 
     earlier = json.loads(BRIDGE_FILE.read_text())["envs"]["PandaReach-v0"]["earlier"]
