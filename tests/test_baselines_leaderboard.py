@@ -673,8 +673,13 @@ def test_agreement_tells_identical_close_and_parted_runs_apart() -> None:
 
     def evaluations(successes: list[float]) -> list[dict]:
         return [
-            {"timesteps": 1000 * i, "success_rate": s, "final_success_rate": s, "mean_return": -1.0,
-             "outcomes": [[i, 0, s > 0.5, s > 0.5, -1.0]]}  # fmt: skip
+            {
+                "timesteps": 1000 * i,
+                "success_rate": s,
+                "final_success_rate": s,
+                "mean_return": -1.0,
+                "outcomes": [[i, 0, s > 0.5, s > 0.5, -1.0]],
+            }  # fmt: skip
             for i, s in enumerate(successes)
         ]
 
