@@ -271,6 +271,40 @@ def _check_resumes(resumes: Any, where: str, config: RunConfig | None, problems:
         problems.append(f"{where}: at_timesteps {steps} past the budget {config.timesteps}")
 
 
+def _label_problems(config: RunConfig, provenance: dict[str, Any]) -> list[str]:
+    """Where the record contradicts itself: the strategy named against the buffer class that trained, the
+    preset named against the hyperparameters recorded. A plugin's strategy is not imported (a record never
+    runs code): its class must come from one of the run's plugin files."""
+    from baselines.presets import PRESETS
+    from baselines.strategies import get_strategy
+
+    problems = []
+    trained = provenance.get("strategy_class")
+    if not config.plugins:
+        try:
+            builtin = get_strategy(config.strategy)
+        except ValueError as error:
+            return [f"config.strategy: {error}"]
+        if trained != builtin.class_path:
+            problems.append(
+                f"provenance.strategy_class: {trained!r}, but strategy {config.strategy!r} is {builtin.class_path}"
+            )
+    elif isinstance(trained, str):
+        modules = {Path(plugin).stem for plugin in config.plugins}
+        if trained.split(".")[0] not in modules:
+            problems.append(
+                f"provenance.strategy_class: {trained!r} is neither built in as {config.strategy!r} nor from the "
+                f"run's plugins {sorted(modules)}"
+            )
+    preset = PRESETS.get(config.preset)
+    if preset is not None and provenance.get("preset_values") != preset.as_dict():
+        problems.append(
+            f"provenance.preset_values: {provenance.get('preset_values')!r} are not preset {config.preset!r}'s "
+            f"{preset.as_dict()!r}"
+        )
+    return problems
+
+
 def check_evidence(doc: Any, where: str) -> list[str]:
     """Everything wrong with the seed file ``doc`` (empty if it is valid), each problem naming ``where`` and
     the field."""
@@ -298,6 +332,7 @@ def check_evidence(doc: Any, where: str) -> list[str]:
     evaluations = doc.get("evaluations")
     if config is None:
         return problems
+    problems += [f"{where}: {problem}" for problem in _label_problems(config, provenance)]
     if not isinstance(evaluations, list) or not evaluations:
         return [*problems, f"{where}: evaluations: none"]
     for index, evaluation in enumerate(evaluations):

@@ -5,6 +5,7 @@ Commands::
     python -m baselines.leaderboard add RUN_DIR [RUN_DIR ...] [--spec NAME] [--level 0.9] [--allow-dirty]
     python -m baselines.leaderboard verify       # recompute every row from the evidence; exit 0 iff all agree
     python -m baselines.leaderboard render       # regenerate results.csv, README.md and the figures
+    python -m baselines.leaderboard summary      # the headline results, a compact Markdown table
     python -m baselines.leaderboard reproduce SPEC [SPEC ...] [--jobs 2]   # train every seed, then add
     python -m baselines.leaderboard reproduce SPEC --check [--seeds 0] [--until STEPS]  # does it reproduce here?
     python -m baselines.leaderboard plot ENTRY [ENTRY ...] --out FIG.png  # chosen entries on one panel
@@ -43,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from baselines.board_lock import board_lock
 from baselines.errors import UserError, run_command
 from baselines.evidence import (
     Entry,
@@ -62,6 +64,9 @@ from panda_precision_bench.precision import positive_number_problem
 
 if TYPE_CHECKING:
     from baselines.sweep import Run  # imported where used: it pulls in the trainer
+
+#: A spec by name: ``(name, spec)`` as :func:`load_spec` gives it.
+_NamedSpec = tuple[str, dict[str, Any]]
 
 __all__ = ["COLUMNS", "main", "render_outputs", "rows_from_entries", "verify"]
 
@@ -423,6 +428,30 @@ def render_readme(
     return "\n".join(lines) + "\n"
 
 
+def summary_table(board: Path) -> str:
+    """The headline results: a compact Markdown table of the current entries trained with the default backend
+    and run settings (the root README's results table; the leaderboard's README has every entry)."""
+    from baselines.run_settings import new_run_settings
+
+    entries, problems = read_entries(board / "evidence")
+    _refuse_problems(problems)
+    default = settings_label(new_run_settings({}))
+    rows = [row for row in rows_from_entries(entries) if not row["stale"] and settings_label(row) == default]
+    lines = [
+        "| env | threshold | strategy | preset | steps | seeds | max success | mean success over evaluations "
+        "| steps to 0.9 (seed mean) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        level = row["steps_to_level_mean_curve"] if row["success_level"] == DEFAULT_LEVEL else "-"
+        lines.append(
+            f"| {row['env_id']} | {_thresholds(row)} | {row['strategy']} | {row['preset']} | {row['timesteps']} "
+            f"| {len(row['seeds'].split())} | {row['max_success_mean']:.2f} ± {row['max_success_std']:.2f} "
+            f"| {row['mean_success_mean']:.2f} ± {row['mean_success_std']:.2f} | {level} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 @dataclass(frozen=True)
 class _Outputs:
     """Everything the evidence generates, and the evidence's problems."""
@@ -554,12 +583,14 @@ def plot_entries(board: Path, names: Sequence[str], out: Path, metric: str = "su
 
 
 def render_outputs(board: Path) -> None:
-    """Regenerate ``results.csv``, ``README.md`` and ``figures/`` from ``board/evidence``."""
-    outputs = _outputs(board)
-    _refuse_problems(outputs.problems)
-    atomic_write_text(board / "results.csv", outputs.csv_text)
-    atomic_write_text(board / "README.md", outputs.readme)
-    _plot_figures(board, outputs.current, outputs.pools)
+    """Regenerate ``results.csv``, ``README.md`` and ``figures/`` from ``board/evidence``, under the board's
+    lock (:func:`~baselines.board_lock.board_lock`)."""
+    with board_lock(board):
+        outputs = _outputs(board)
+        _refuse_problems(outputs.problems)
+        atomic_write_text(board / "results.csv", outputs.csv_text)
+        atomic_write_text(board / "README.md", outputs.readme)
+        _plot_figures(board, outputs.current, outputs.pools)
 
 
 def _today_fingerprints(entries: Sequence[Entry]) -> dict[str, str]:
@@ -618,11 +649,12 @@ def retire(board: Path, names: Sequence[str], why: str) -> list[Entry]:
     current = [entry.name for entry in chosen if not _other_dynamics(entry, today)]
     if current:
         raise UserError(f"on today's dynamics, so not stale: {', '.join(current)}")
-    for entry in chosen:
-        meta_file = board / "evidence" / entry.name / "entry.json"
-        meta = json.loads(meta_file.read_text(encoding="utf-8"))
-        atomic_write_json(meta_file, {**meta, "stale": why.strip()})
-    render_outputs(board)
+    with board_lock(board):
+        for entry in chosen:
+            meta_file = board / "evidence" / entry.name / "entry.json"
+            meta = json.loads(meta_file.read_text(encoding="utf-8"))
+            atomic_write_json(meta_file, {**meta, "stale": why.strip()})
+        render_outputs(board)
     return chosen
 
 
@@ -817,6 +849,17 @@ def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float |
     if not 0 < level <= 1:
         raise UserError(f"--level must be in (0, 1], got {level}")
     docs = validate_runs(runs, spec, allow_dirty)
+    with board_lock(board):
+        return _add_docs(board, docs, spec, level, allow_dirty)
+
+
+def _add_docs(
+    board: Path,
+    docs: list[dict[str, Any]],
+    spec: tuple[str, dict[str, Any]] | None,
+    level: float,
+    allow_dirty: bool,
+) -> Entry:
     entries, problems = read_entries(board / "evidence")
     if problems:
         raise UserError("the existing evidence has problems (fix them first):\n  " + "\n  ".join(problems))
@@ -1072,6 +1115,9 @@ def _command(args: argparse.Namespace) -> int:
             return 1
         print(f"verified {n_entries} entries: every row agrees with its evidence ({len(stale)} stale)")
         return 0
+    elif args.command == "summary":
+        print(summary_table(board), end="")
+        return 0
     elif args.command == "retire":
         marked = retire(board, args.entries, args.why)
         print(f"marked stale: {', '.join(entry.name for entry in marked)}")
@@ -1086,13 +1132,15 @@ def _command(args: argparse.Namespace) -> int:
         print(seed_table(chosen, args.every, labels=what_differs(chosen)[2]), end="")
         return 0
     elif args.command == "regroup":
-        moves = regroup_entries(board / "evidence")
+        with board_lock(board):
+            moves = regroup_entries(board / "evidence")
+            if moves:
+                render_outputs(board)
         for source, destination in moves:
             print(f"{source} -> {destination.parent.name}/")
         print(f"moved {len(moves)} seed files")
         if not moves:
             return 0
-        render_outputs(board)
     else:
         render_outputs(board)
     print(f"updated {board / 'results.csv'}, {board / 'README.md'} and {board / 'figures'}")
@@ -1128,7 +1176,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     rep.add_argument("--report", metavar="FILE.md", help="with --check: also write the comparison to FILE.md")
     add_executor_arguments(rep)
-    add = commands.add_parser("add", help="add finished runs (one configuration, one or more seeds)")
+    add = commands.add_parser(
+        "add",
+        help="add finished runs (one configuration, one or more seeds)",
+        description="Add finished runs of one configuration (one or more seeds) as a leaderboard entry. Each "
+        "RUN_DIR is a directory `ppb train` wrote, holding config.json (the configuration and provenance), "
+        "metrics.json with complete: true and an evaluation at every eval_freq steps up to the budget, each "
+        "with its episodes' outcomes, and final_model.zip. A run is refused, naming the run and the field, when "
+        "it is incomplete, out of range, trained on other dynamics than today's envs, from a dirty or unknown "
+        "commit (unless --allow-dirty), of another configuration than the other seeds or the --spec, or when "
+        "its final model, evaluated again on the recorded episodes of its last evaluation, does not give the "
+        "recorded outcomes.",
+    )
     add.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     add.add_argument("--spec", default="", help="name of the spec the runs follow, checked field by field")
     add.add_argument(
@@ -1141,6 +1200,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     commands.add_parser("verify", help="recompute every row from the evidence; exit 0 only if all agree")
     commands.add_parser("render", help="regenerate results.csv, README.md and figures/ from the evidence")
+    commands.add_parser(
+        "summary", help="the headline results (default backend, current entries) as a compact Markdown table"
+    )
     retire_parser = commands.add_parser(
         "retire",
         help="mark entries trained on other dynamics than today's envs as stale (their own table, no comparisons)",

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.commands import add_command, run_standalone, train
+from baselines.envs import task_spec
 from baselines.errors import UserError, run_command
 from baselines.run_settings import (
     BACKENDS,
@@ -95,16 +96,17 @@ GRID_KEYS = (
     "rotation_threshold",
     "plugins",
 )
-REQUIRED_KEYS = ("envs", "strategies", "thresholds", "seeds", "timesteps")
+REQUIRED_KEYS = ("envs", "strategies", "seeds", "timesteps")
 
 
 @dataclass(frozen=True)
 class Grid:
-    """A validated grid: the product of its envs, strategies, thresholds (m) and seeds, with shared settings."""
+    """A validated grid: the product of its envs, strategies, thresholds (m) and seeds, with shared settings.
+    Without ``thresholds`` each env runs at its task's default distance threshold, as ``ppb train`` does."""
 
     envs: tuple[str, ...]
     strategies: tuple[str, ...]
-    thresholds: tuple[float, ...]
+    thresholds: tuple[float, ...] | None
     seeds: tuple[int, ...]
     preset: str
     timesteps: int
@@ -271,7 +273,9 @@ def load_grid(values: dict[str, Any]) -> Grid:
     grid = Grid(
         envs=envs,
         strategies=strategies,
-        thresholds=_positive_numbers("thresholds", values["thresholds"]),
+        thresholds=None
+        if values.get("thresholds") is None
+        else _positive_numbers("thresholds", values["thresholds"]),
         seeds=parse_seeds(values["seeds"]),
         preset=preset,
         timesteps=_positive_int("timesteps", values["timesteps"]),
@@ -354,10 +358,11 @@ def plan(grid: Grid, out: Path, settings: dict[str, str] | None = None) -> list[
     seed (the first seed of every configuration, then the second, ...) so that an interrupted sweep leaves
     comparable partial results."""
     runs = []
-    for seed, env_id, strategy, threshold in product(grid.seeds, grid.envs, grid.strategies, grid.thresholds):
-        path = (out / env_id / strategy / f"d{threshold:g}" / f"seed{seed}").absolute()
-        config = run_config(grid, env_id, strategy, threshold, seed)
-        runs.append(Run(path, config, *run_state(path, config, settings), settings=dict(settings or {})))
+    for seed, env_id, strategy in product(grid.seeds, grid.envs, grid.strategies):
+        for threshold in grid.thresholds or (task_spec(env_id).distance_threshold,):
+            path = (out / env_id / strategy / f"d{threshold:g}" / f"seed{seed}").absolute()
+            config = run_config(grid, env_id, strategy, threshold, seed)
+            runs.append(Run(path, config, *run_state(path, config, settings), settings=dict(settings or {})))
     return runs
 
 
@@ -633,7 +638,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     grid.add_argument("--envs", help="comma-separated task ids")
     grid.add_argument("--strategies", help="comma-separated HER strategies")
     grid.add_argument("--seeds", help="seeds: a range 0-9 or a list 0,3,5")
-    grid.add_argument("--thresholds", help="comma-separated success distance thresholds in m")
+    grid.add_argument(
+        "--thresholds", help="comma-separated success distance thresholds in m (default: each task's own)"
+    )
     grid.add_argument("--preset", help=f"hyperparameter preset (default {train.DEFAULTS['preset']})")
     grid.add_argument("--timesteps", type=positive_int, help="env steps of each run")
     grid.add_argument("--eval-freq", type=positive_int, help="env steps between evaluations (default 1000)")

@@ -191,7 +191,11 @@ def add_plugin_commands(commands: argparse._SubParsersAction, plugins: Sequence[
             register(commands, plugin.name)
         except Exception as error:  # noqa: BLE001  (a broken plugin must not break the other commands)
             if plugin.name not in commands.choices:
-                _add_unavailable(commands, plugin, f"{type(error).__name__}: {error}")
+                reason = f"{type(error).__name__}: {error}"
+                baselines = plugin.value.startswith("baselines.")
+                if isinstance(error, ModuleNotFoundError) and baselines and "pip install" not in reason:
+                    reason += "; install the baselines: pip install 'panda-precision-bench[baselines]'"
+                _add_unavailable(commands, plugin, reason)
 
 
 def _add_unavailable(commands: argparse._SubParsersAction, plugin: EntryPoint, reason: str) -> None:

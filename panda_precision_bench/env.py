@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -358,7 +359,16 @@ class PandaGoalEnv(GoalEnv):
             self._renderer = MujocoRenderer(
                 self.model, self.data, width=width, height=height, camera_name=self._camera
             )
-        return self._renderer.render(self.render_mode)
+        try:
+            return self._renderer.render(self.render_mode)
+        except mujoco.FatalError as error:  # no OpenGL context: say how to get one, not MuJoCo's bare message
+            self._renderer = None
+            raise RuntimeError(
+                f"rendering needs an OpenGL context and MuJoCo could not make one ({error}). On a machine "
+                "without a display, set MUJOCO_GL=egl (or osmesa) in the environment before Python starts, as "
+                "`ppb demo --video` does; MUJOCO_GL is currently "
+                f"{os.environ.get('MUJOCO_GL', 'unset')!r}"
+            ) from error
 
     def __getstate__(self) -> dict[str, Any]:
         # An OpenGL context cannot travel; a copy renders with a context of its own.

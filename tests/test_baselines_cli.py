@@ -52,6 +52,14 @@ def test_eval_writes_a_precision_curve(short_run: RunDir, capsys: pytest.Capture
     assert (short_run.path / "precision_curve.csv").read_text().count("\n") == 4
     assert (short_run.path / "precision_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
+    again = [str(short_run.path), "--thresholds", "0.05", "--episodes", "2"]
+    assert evaluate.main(again) == 2  # an earlier evaluation is never replaced silently
+    refused = capsys.readouterr().err
+    assert "already holds precision_curve.csv, precision_curve.json, precision_curve.png" in refused
+    assert json.loads((short_run.path / "precision_curve.json").read_text())["results"] == results
+    assert evaluate.main([*again, "--overwrite"]) == 0
+    assert len(json.loads((short_run.path / "precision_curve.json").read_text())["results"]) == 1
+
 
 def test_plot_draws_learning_curves(short_run: RunDir, tmp_path: Path) -> None:
     assert plot.main([str(short_run.path), "--out", str(tmp_path / "curves.png")]) == 0

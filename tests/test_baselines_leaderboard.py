@@ -6,8 +6,10 @@ from __future__ import annotations
 import copy
 import csv
 import json
+import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +28,7 @@ from baselines.evidence import (
 )
 from baselines.provenance import LEADERBOARD_RECORDS, git_commit
 from baselines.rundir import RunDir
+from baselines.strategies import get_strategy
 
 #: A tiny protocol: 400 steps (before learning starts, so each run takes seconds), 3 episodes every 200.
 FLAGS = ["--env", "PandaReach-v0", "--strategy", "future", "--preset", "small", "--timesteps", "400",
@@ -135,6 +138,12 @@ def test_add_rejects_faked_incomplete_and_out_of_range_runs(
         run = _copy(trained, "seed0", tmp_path / field)
         _edit_config(run, **{field: value})
         cases.append((run, f"config.{field}: {message}"))
+    relabelled = _copy(trained, "seed0", tmp_path / "relabelled")  # a future run called next_future
+    _edit_config(relabelled, strategy="next_future")
+    cases.append((relabelled, "provenance.strategy_class: 'baselines.strategies.FutureHerReplayBuffer', but"))
+    tuned = _copy(trained, "seed0", tmp_path / "tuned")  # other hyperparameters under the preset's name
+    _edit_config(tuned, preset_values={**tuned.read_config_json()["preset_values"], "gamma": 0.5})
+    cases.append((tuned, "provenance.preset_values:"))
     backend = _copy(trained, "seed0", tmp_path / "backend")
     _edit_config(backend, backend="magic")
     cases.append((backend, "provenance.backend: unknown value 'magic'"))
@@ -522,7 +531,8 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
     board = tmp_path / "board"
     future = _copy(trained, "seed0", tmp_path)
     other = _copy(trained, "seed1", tmp_path)
-    _edit_config(other, strategy="next_future")
+    # a future run standing in for a next_future one: both labels changed, as the label check requires
+    _edit_config(other, strategy="next_future", strategy_class="baselines.strategies.NextFutureHerReplayBuffer")
     _edit_metrics(other, lambda m: m["config"].update(strategy="next_future"))
     assert _add(board, str(future.path)) == 0
     assert _add(board, str(other.path)) == 0
@@ -546,8 +556,10 @@ def test_aggregate_keeps_one_seed_count_per_preset_and_backend(trained: Path, tm
     for strategy in ("future", "next_future"):
         for threshold, n_seeds in ((0.05, 3), (0.02, 1)):
             docs = [copy.deepcopy(doc) for doc in base[:n_seeds]]
+            trained_by = get_strategy(strategy).class_path
             for doc in docs:
                 doc["config"].update(strategy=strategy, distance_threshold=threshold)
+                doc["provenance"]["strategy_class"] = trained_by
             write_entry(board / "evidence", docs, "", 0.9, allow_dirty=False)
     assert leaderboard.main(["--dir", str(board), "render"]) == 0
     readme = (board / "README.md").read_text()
@@ -810,3 +822,34 @@ def test_the_leaderboards_own_records_leave_a_checkout_clean(tmp_path: Path) -> 
     git("checkout", "--", "leaderboard/specs")
     (tmp_path / "baselines" / "training.py").write_text("changed\n")
     assert git_commit(tmp_path) == f"{commit}-dirty"
+
+
+@pytest.mark.slow
+def test_parallel_adds_of_one_configuration_lose_no_seed(trained: Path, tmp_path: Path) -> None:
+    # each add reads the evidence, writes its seed and renders the tables: under the board's lock a second
+    # add renders from evidence that holds the first one's seed, so the last to render leaves all three
+    board = tmp_path / "board"
+    runs = [_copy(trained, f"seed{seed}", tmp_path) for seed in range(3)]
+    adds = [
+        subprocess.Popen(
+            [sys.executable, "-m", "baselines.leaderboard", "--dir", str(board), "add", str(run.path)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for run in runs
+    ]
+    for add in adds:
+        out, err = add.communicate(timeout=600)
+        assert add.returncode == 0, err
+    assert [row["seeds"] for row in _rows(board)] == ["0 1 2"]
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
+
+
+def test_the_readmes_results_table_is_the_leaderboards_summary() -> None:
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    match = re.search(r"<!-- BEGIN results-table -->\n(.*?)\n<!-- END results-table -->", text, re.S)
+    assert match, "the README lacks the results table markers"
+    stale = "README results table is stale: paste `python -m baselines.leaderboard summary` into it"
+    assert match.group(1).strip() == leaderboard.summary_table(root / "leaderboard").strip(), stale

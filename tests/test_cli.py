@@ -152,6 +152,11 @@ def test_a_plugin_that_cannot_be_imported_is_a_one_line_error(
     )
     assert main(["demo", "PandaReach-v0", "--episodes", "1"]) == 0  # the core commands still work
 
+    # a command of the baselines, on a core install without them: the error names the extra to install
+    _plugins(monkeypatch, ("train", "baselines.no_such_module:register"))
+    assert main(["train", "--env", "PandaReach-v0"]) == 2
+    assert "pip install 'panda-precision-bench[baselines]'" in capsys.readouterr().err
+
 
 @pytest.mark.parametrize(
     "parse, text, value",
@@ -185,3 +190,11 @@ def test_flag_types_reject_bad_values(parse, text, message):
     with pytest.raises(argparse.ArgumentTypeError) as error:
         parse(text)
     assert message in str(error.value)
+
+
+def test_every_relative_link_of_the_readme_exists():
+    root = README.parent
+    links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", README.read_text())
+    local = [link for link in links if "://" not in link]
+    assert local, "the README links nothing"
+    assert [link for link in local if not (root / link).exists()] == []

@@ -446,3 +446,30 @@ def test_computing_the_fingerprint_leaves_the_env_as_it_was():
         a, b = first.step(action)[0], second.step(action)[0]
         for key in a:
             np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_actions_outside_the_box_are_clipped_to_it_as_in_panda_gym():
+    big, unit = gym.make("PandaPickAndPlace-v0"), gym.make("PandaPickAndPlace-v0")
+    big.reset(seed=1), unit.reset(seed=1)
+    action = np.array([5.0, -3.0, 1.5, -7.0], dtype=np.float32)
+    for _ in range(3):
+        a, b = big.step(action)[0], unit.step(np.clip(action, -1.0, 1.0))[0]
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
+    with pytest.raises(ValueError):
+        big.step(np.array([np.nan, 0.0, 0.0, 0.0], dtype=np.float32))
+
+
+def test_rendering_without_an_opengl_context_says_how_to_get_one():
+    script = (
+        "import gymnasium, panda_precision_bench\n"
+        "env = gymnasium.make('PandaReach-v0', render_mode='rgb_array')\n"
+        "env.reset(seed=0)\n"
+        "env.render()\n"
+    )
+    environ = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
+    result = subprocess.run([sys.executable, "-c", script], env=environ, capture_output=True, text=True)
+    if result.returncode == 0:
+        pytest.skip("this machine makes an OpenGL context without MUJOCO_GL (it has a display)")
+    assert "RuntimeError: rendering needs an OpenGL context" in result.stderr
+    assert "set MUJOCO_GL=egl" in result.stderr

@@ -69,6 +69,7 @@ def test_rl_zoo_trains_with_the_conf_and_logs_success(tmp_path: Path) -> None:
     result = subprocess.run(command, capture_output=True, text=True, env=environ, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert result.stderr.count("tqc.py: preset small (PPB_PRESET), strategy future") == 1  # said once
+    assert "300 steps per run (-n)" in result.stderr  # the budget rl-zoo3 trains, not the file's default
     run = tmp_path / "tqc" / "PandaReach-v0_1"
     assert (run / "PandaReach-v0.zip").exists()
     with open(run / "0.monitor.csv", encoding="utf-8") as file:

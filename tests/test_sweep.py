@@ -114,7 +114,14 @@ def test_grid_file_keys_are_checked(tmp_path, capsys):
     assert "unknown keys ['seed']" in capsys.readouterr().err
     grid.write_text(json.dumps({"envs": ["PandaReach-v0"], "strategies": "future"}))
     assert sweep.main(["--grid", str(grid), "--out", str(tmp_path), "--dry-run"]) == 2
-    assert "needs --thresholds, --seeds, --timesteps" in capsys.readouterr().err
+    assert "needs --seeds, --timesteps" in capsys.readouterr().err
+
+
+def test_thresholds_default_to_each_tasks_own(tmp_path, capsys):
+    flags = ["--envs", "PandaReach-v0,PandaPickAndPlaceRotate-v0", "--strategies", "future", "--seeds", "0"]
+    assert sweep.main([*flags, "--timesteps", "2000", "--out", str(tmp_path), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "PandaReach-v0/future/d0.05/seed0" in out and "PandaPickAndPlaceRotate-v0/future/d0.05/seed0" in out
 
 
 def test_paper_grid_dry_run_and_overrides(tmp_path, capsys):

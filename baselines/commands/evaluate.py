@@ -56,6 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "training nor its evaluations saw; run seed + 1000000 gives the training evaluations' episodes)",
     )
     parser.add_argument("--device", default="auto", help="torch device (default auto)")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the run's earlier precision_curve.* (default: refuse)"
+    )
 
 
 def _policy_file(run_dir: RunDir) -> Path:
@@ -78,6 +81,12 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     run_dir = RunDir(args.run_dir)
     config = run_dir.read_config()
+    earlier = sorted(path.name for path in run_dir.path.glob("precision_curve.*"))
+    if earlier and not args.overwrite:
+        raise UserError(
+            f"{run_dir.path} already holds {', '.join(earlier)} of an earlier evaluation: pass --overwrite to "
+            "replace them, or move them away"
+        )
     try:
         load_plugins(config.plugins)
     except ValueError as error:

@@ -24,6 +24,7 @@ Monitor (``monitor_kwargs``), since rl-zoo3 only does that itself for the gym/pa
 
 import os
 import sys
+from pathlib import Path
 
 from baselines.presets import get_preset
 from baselines.strategies import get_strategy, load_plugins
@@ -42,14 +43,30 @@ _preset = get_preset(os.environ.get("PPB_PRESET", "paper"))
 N_TIMESTEPS = 1_000_000
 
 
+def _budget(argv: list[str]) -> tuple[int, str]:
+    """The steps a run trains and where that comes from: rl-zoo3's ``-n``/``--n-timesteps`` overrides the
+    file's ``n_timesteps`` (rl-zoo3 parses its flags before it reads this file, so they are read here too,
+    where the process is rl-zoo3's ``train``)."""
+    if Path(argv[0]).parts[-2:] != ("rl_zoo3", "train.py"):
+        return N_TIMESTEPS, "rl-zoo3 -n N"
+    for index, flag in enumerate(argv):
+        name, _, value = flag.partition("=")
+        if name in ("-n", "--n-timesteps"):
+            value = value or (argv[index + 1] if index + 1 < len(argv) else "")
+            if value.lstrip("-").isdigit() and int(value) > 0:
+                return int(value), "-n"
+    return N_TIMESTEPS, "the default; rl-zoo3 -n N to change it"
+
+
 def _notice() -> str:
     """What the entries train, in one line: the defaults are the paper's full budget, days on a CPU."""
     default = "" if "PPB_PRESET" in os.environ else ", the default"
+    steps, source = _budget(sys.argv)
     line = (
         f"tqc.py: preset {_preset.name} (PPB_PRESET{default}), strategy {_strategy.name} (PPB_STRATEGY), "
-        f"{N_TIMESTEPS:,} steps per run (rl-zoo3 -n N)"
+        f"{steps:,} steps per run ({source})"
     )
-    if _preset.name == "paper":
+    if _preset.name == "paper" and steps > 100_000:
         line += "; this takes days on a CPU: PPB_PRESET=small with -n 10000 trains PandaReach-v0 in minutes"
     return line
 
