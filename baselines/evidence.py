@@ -42,6 +42,7 @@ from typing import Any
 
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, MAX_EVAL_ENVS
+from baselines.kept_policy import chain_problems
 from baselines.provenance import recorded_dynamics
 from baselines.run_settings import SETTINGS, recorded_settings, settings_label, settings_problems
 from baselines.rundir import RunConfig, RunDir, atomic_write_json
@@ -98,6 +99,9 @@ _EVALUATION_FIELDS = {
     "wall_time_s": (int, float),
     "outcomes": list,
 }
+#: Fields of an evaluation of runs that keep their policies (:mod:`baselines.kept_policy`); evidence written
+#: before lacks them.
+_KEPT_POLICY_FIELDS = {"policy_sha256": str, "chain": str}
 
 
 def evidence_from_run(run: RunDir) -> dict[str, Any]:
@@ -119,7 +123,10 @@ def evidence_from_run(run: RunDir) -> dict[str, Any]:
         "schema": SCHEMA,
         "config": config.to_json(),
         "provenance": provenance,
-        "evaluations": [{name: row.get(name) for name in _EVALUATION_FIELDS} for row in rows],
+        "evaluations": [
+            {name: row.get(name) for name in (*_EVALUATION_FIELDS, *_KEPT_POLICY_FIELDS) if name in row}
+            for row in rows
+        ],
     }
 
 
@@ -134,7 +141,7 @@ def _is(value: Any, kind: type | tuple[type, ...]) -> bool:
 def _check_config(config: Any, problems: list[str]) -> RunConfig | None:
     from baselines.envs import task_spec
     from baselines.presets import PRESETS
-    from baselines.strategies import available_strategies, load_plugins
+    from baselines.strategies import available_strategies
 
     if not isinstance(config, dict):
         problems.append("config: not an object")
@@ -179,11 +186,9 @@ def _check_config(config: Any, problems: list[str]) -> RunConfig | None:
             )
     if config["preset"] not in PRESETS:
         problems.append(f"config.preset: unknown preset {config['preset']!r}; known: {', '.join(PRESETS)}")
-    try:
-        load_plugins(tuple(config["plugins"]))
-    except ValueError as error:
-        problems.append(f"config.plugins: {error}")
-    if config["strategy"] not in available_strategies():
+    # A plugin's strategy is never imported to check a record (a record runs no code): it is checked against
+    # the class that trained it (_label_problems), a built-in one against the registry.
+    if not config["plugins"] and config["strategy"] not in available_strategies():
         known = ", ".join(available_strategies())
         problems.append(f"config.strategy: unknown strategy {config['strategy']!r}; known: {known}")
     return None if problems else RunConfig.from_json(config)
@@ -337,6 +342,8 @@ def check_evidence(doc: Any, where: str) -> list[str]:
         return [*problems, f"{where}: evaluations: none"]
     for index, evaluation in enumerate(evaluations):
         _check_evaluation(evaluation, f"{where}: evaluations[{index}]", config, max_steps, problems)
+    if not problems:
+        problems += [f"{where}: {problem}" for problem in chain_problems(config.to_json(), evaluations)]
     steps = [e.get("timesteps") for e in evaluations if isinstance(e, dict)]
     if all(isinstance(step, int) for step in steps):
         if steps[0] != 0 or any(b <= a for a, b in zip(steps, steps[1:], strict=False)):

@@ -18,8 +18,9 @@ Commands::
 configuration: env, thresholds, strategy, preset, budget, evaluation protocol (frequency, episodes), training
 envs, plugins, backend and env dynamics (fingerprint and episode length); anything else different is another
 entry, never a replacement. ``add`` accepts a run only if it is complete, valid, consistent with the other
-seeds and the named spec, from a clean commit (or ``--allow-dirty``, and then marked), and if its final model,
-evaluated again on the recorded episodes of its last evaluation, gives the outcomes its metrics claim.
+seeds and the named spec, from a clean commit (or ``--allow-dirty``, and then marked), and if every policy it
+kept (:mod:`baselines.kept_policy`), evaluated again on its evaluation's recorded episodes, gives the outcomes
+the record claims. Nothing of a submitted run is unpickled or executed.
 
 A SPEC is a JSON file (or the name of one in ``leaderboard/specs/``) stating ``env_id``, ``strategy``,
 ``preset``, ``distance_threshold`` (and ``rotation_threshold`` for orientation tasks), ``seeds``,
@@ -738,27 +739,43 @@ def _differences(config: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
 
 
 def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
-    """Outcomes of the run's final model on the recorded episodes of its last evaluation, against the recorded
-    ones (empty if they agree)."""
+    """Every evaluation of the run again, each with the policy it kept (:mod:`baselines.kept_policy`, plain
+    arrays loaded into an agent built from the validated configuration: nothing of the run is unpickled), on
+    its recorded episodes; the problems where a kept policy is missing, is not the one recorded, or gives
+    other outcomes than the record."""
     from baselines.evaluation import evaluate, make_eval_env
-    from baselines.training import load_policy
+    from baselines.kept_policy import load_policy_arrays, policy_digest, read_policy
+    from baselines.training import build_policy
 
+    evaluations = doc["evaluations"]
+    if "policy_sha256" not in evaluations[0]:
+        return [f"{run.path}: evaluations: no kept policies (a run of an older ppb train): retrain it to add it"]
     config = RunConfig.from_json(doc["config"])
-    last = doc["evaluations"][-1]
-    backend = recorded_settings(doc["provenance"])["backend"]  # check_evidence has checked it
-    model = load_policy(run.final_model, device, backend)
+    settings = recorded_settings(doc["provenance"])  # check_evidence has checked them
+    model = build_policy(config, settings, device)
     env = make_eval_env(config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold)
     try:
-        result = evaluate(model, env, config.eval_episodes, last["eval_seed"])
+        for index, evaluation in enumerate(evaluations):
+            where = f"{run.path}: evaluations[{index}]"
+            path = run.policy_file(evaluation["timesteps"])
+            if not path.exists():
+                return [f"{where}: its kept policy {path.name} is missing"]
+            arrays = read_policy(path)
+            if policy_digest(arrays) != evaluation["policy_sha256"]:
+                return [f"{where}.policy_sha256: {path.name} is another policy than the one recorded"]
+            load_policy_arrays(model, settings["backend"], arrays)
+            again = [
+                o.as_list() for o in evaluate(model, env, config.eval_episodes, evaluation["eval_seed"]).outcomes
+            ]
+            for recorded, measured in zip(evaluation["outcomes"], again, strict=True):
+                if recorded[:4] != measured[:4] or abs(recorded[4] - measured[4]) > 1e-4:
+                    return [
+                        f"{where}.outcomes: the kept policy gives {measured} for episode {recorded[:2]}, the "
+                        f"record claims {recorded}"
+                    ]
     finally:
         env.close()
-    again = [outcome.as_list() for outcome in result.outcomes]
-    for recorded, measured in zip(last["outcomes"], again, strict=True):
-        if recorded[:4] != measured[:4] or abs(recorded[4] - measured[4]) > 1e-4:
-            return [
-                f"{run.path}: evaluations[-1].outcomes: the final model gives {measured} for episode "
-                f"{recorded[:2]}, the metrics claim {recorded}"
-            ]
+        model.env.close()
     return []
 
 
@@ -780,8 +797,6 @@ def validate_runs(
 ) -> list[dict[str, Any]]:
     """The seed files of ``runs`` if every check passes; otherwise :class:`UserError` listing every rejected
     run with the field at fault."""
-    from baselines.strategies import load_plugins
-
     problems: list[str] = []
     docs: list[tuple[RunDir, dict[str, Any]]] = []
     for run in runs:
@@ -834,7 +849,6 @@ def validate_runs(
             problems.append(f"config.seed: the runs repeat seeds {sorted(seeds)}")
     if not problems:
         for run, doc in docs:
-            load_plugins(tuple(doc["config"]["plugins"]))
             problems += _reevaluate(run, doc, device)
     if problems:
         raise UserError("rejected:\n  " + "\n  ".join(problems))
@@ -1182,11 +1196,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Add finished runs of one configuration (one or more seeds) as a leaderboard entry. Each "
         "RUN_DIR is a directory `ppb train` wrote, holding config.json (the configuration and provenance), "
         "metrics.json with complete: true and an evaluation at every eval_freq steps up to the budget, each "
-        "with its episodes' outcomes, and final_model.zip. A run is refused, naming the run and the field, when "
-        "it is incomplete, out of range, trained on other dynamics than today's envs, from a dirty or unknown "
-        "commit (unless --allow-dirty), of another configuration than the other seeds or the --spec, or when "
-        "its final model, evaluated again on the recorded episodes of its last evaluation, does not give the "
-        "recorded outcomes.",
+        "with its episodes' outcomes, final_model.zip, and policies/ (the actor each evaluation evaluated, as "
+        "plain arrays). A run is refused, naming the run and the field, when it is incomplete, out of range, "
+        "labelled inconsistently, trained on other dynamics than today's envs, from a dirty or unknown commit "
+        "(unless --allow-dirty), of another configuration than the other seeds or the --spec, or when any kept "
+        "policy, evaluated again on its evaluation's recorded episodes, does not give the recorded outcomes. "
+        "Nothing of a run is unpickled or executed.",
     )
     add.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     add.add_argument("--spec", default="", help="name of the spec the runs follow, checked field by field")

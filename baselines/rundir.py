@@ -8,6 +8,7 @@ A run directory holds::
     checkpoints/LATEST     name of the newest complete checkpoint directory
     checkpoints/step_N/    model.zip, replay_buffer.pkl, rng.pkl, state.json (num_timesteps, rows, wall time)
     final_model.zip        the trained policy, once training reached its timesteps
+    policies/stepN.npz     the actor's parameters each evaluation evaluated (baselines.kept_policy)
     tensorboard/           TensorBoard event files
 
 Every file is written to a temporary name and moved into place with ``os.replace`` (checkpoint directories are
@@ -53,18 +54,23 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as file:
-            file.write(text)
+        with os.fdopen(fd, "wb") as file:
+            file.write(data)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual permissions
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8, newlines as they are) to ``path`` atomically (:func:`atomic_write_bytes`)."""
+    atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def atomic_write_json(path: Path, value: Any) -> None:
@@ -121,6 +127,7 @@ class RunDir:
         self.metrics_csv = self.path / "metrics.csv"
         self.final_model = self.path / "final_model.zip"
         self.checkpoints = self.path / "checkpoints"
+        self.policies = self.path / "policies"
         self.tensorboard = self.path / "tensorboard"
 
     def exists(self) -> bool:
@@ -162,6 +169,10 @@ class RunDir:
             np.array([row["timesteps"] for row in rows], dtype=np.int64),
             np.array([row[metric] for row in rows], dtype=float),
         )
+
+    def policy_file(self, num_timesteps: int) -> Path:
+        """The kept policy of the evaluation at ``num_timesteps`` (:mod:`baselines.kept_policy`)."""
+        return self.policies / f"step{num_timesteps:09d}.npz"
 
     def latest_checkpoint(self) -> Path | None:
         """Directory of the newest complete checkpoint, or ``None`` if none was written."""

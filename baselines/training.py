@@ -41,6 +41,7 @@ from tqdm import tqdm
 from baselines.envs import make_goal_vec_env
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, evaluate, make_eval_env
+from baselines.kept_policy import chain_start, link, policy_arrays, write_policy
 from baselines.mixed_precision import use_matmul_dtype
 from baselines.network_init import use_network_init
 from baselines.presets import get_preset
@@ -191,9 +192,11 @@ class _RunCallback(BaseCallback):
         rows: list[dict[str, Any]],
         wall_time_s: float,
         progress: bool,
+        backend: str,
     ) -> None:
         super().__init__()
         self.run, self.config, self.eval_env, self.rows = run, config, eval_env, rows
+        self.backend = backend
         self._wall_time_before = wall_time_s
         self._progress = progress
         self._bar: tqdm | None = None  # opened when training starts
@@ -236,7 +239,13 @@ class _RunCallback(BaseCallback):
             self.model, self.eval_env, self.config.eval_episodes, self.config.seed + EVAL_SEED_OFFSET
         )
         step = self.model.num_timesteps
-        self.rows.append({"timesteps": step, **result.as_dict(), "wall_time_s": round(self._wall_time(), 3)})
+        row = {"timesteps": step, **result.as_dict(), "wall_time_s": round(self._wall_time(), 3)}
+        policy = write_policy(self.run.policy_file(step), policy_arrays(self.model, self.backend))
+        previous = self.rows[-1]["chain"] if self.rows and "chain" in self.rows[-1] else None
+        if previous is not None or not self.rows:  # a run begun before kept policies starts no chain
+            row["policy_sha256"] = policy
+            row["chain"] = link(previous or chain_start(self.config.to_json()), policy, row)
+        self.rows.append(row)
         for key in ("success_rate", "final_success_rate", "mean_return"):
             self.logger.record(f"eval/{key}", getattr(result, key))
         self.logger.dump(step)
@@ -261,12 +270,18 @@ def _save_atomically(model: TQC, path: Path) -> None:
 
 
 def _learn(
-    model: TQC, run: RunDir, config: RunConfig, rows: list[dict[str, Any]], wall_time_s: float, progress: bool
+    model: TQC,
+    run: RunDir,
+    config: RunConfig,
+    rows: list[dict[str, Any]],
+    wall_time_s: float,
+    progress: bool,
+    backend: str,
 ) -> None:
     eval_env = make_eval_env(
         config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold
     )
-    callback = _RunCallback(run, config, eval_env, rows, wall_time_s, progress)
+    callback = _RunCallback(run, config, eval_env, rows, wall_time_s, progress, backend)
     try:
         model.learn(
             total_timesteps=config.timesteps - model.num_timesteps,
@@ -334,7 +349,7 @@ def start(
             "created": utc_now(),
         },
     )
-    _learn(model, run, config, rows=[], wall_time_s=0.0, progress=progress)
+    _learn(model, run, config, rows=[], wall_time_s=0.0, progress=progress, backend=backend)
 
 
 def _load_file(path: Path, load: Callable[[], Loaded]) -> Loaded:
@@ -343,6 +358,22 @@ def _load_file(path: Path, load: Callable[[], Loaded]) -> Loaded:
         return load()
     except CORRUPT_FILE_ERRORS as error:
         raise UserError(f"{path} is corrupt or unreadable ({type(error).__name__}: {error})") from None
+
+
+def build_policy(config: RunConfig, settings: dict[str, str], device: str = "cpu") -> TQC:
+    """An agent of ``config`` and the run ``settings`` (backend, matmul dtype) for prediction only, its actor
+    freshly initialised, to take a kept policy's arrays (:func:`baselines.kept_policy.load_policy_arrays`):
+    its replay buffer is a one-transition plain buffer instead of the strategy's HER buffer."""
+    backend = settings["backend"]
+    try:  # the strategy only chooses the replay buffer, replaced here: no plugin is imported for it
+        kwargs = get_preset(config.preset).tqc_kwargs(get_strategy("future"), backend)
+    except ValueError as error:
+        raise UserError(str(error)) from None
+    kwargs.update(replay_buffer_class=DictReplayBuffer, replay_buffer_kwargs={}, buffer_size=1)
+    env = make_goal_vec_env(config.env_id, 1, config.distance_threshold, config.rotation_threshold)
+    model = algorithm_class(backend)("MultiInputPolicy", env, seed=config.seed, device=device, verbose=0, **kwargs)
+    use_matmul_dtype(model, settings["matmul_dtype"], backend)
+    return model
 
 
 def load_policy(path: Path, device: str, backend: str) -> TQC:
@@ -430,5 +461,6 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         run.write_metrics(config, state["rows"], complete=True)
         return config
     run.final_model.unlink(missing_ok=True)  # extending a finished run: its final model is no longer final
-    _learn(model, run, config, rows=list(state["rows"]), wall_time_s=state["wall_time_s"], progress=progress)
+    rows = list(state["rows"])
+    _learn(model, run, config, rows, wall_time_s=state["wall_time_s"], progress=progress, backend=backend)
     return config

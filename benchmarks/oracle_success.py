@@ -13,6 +13,7 @@ episodes whose goal was achieved at some step, and at the last step.
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -20,6 +21,7 @@ from tqdm import tqdm
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
 from panda_precision_bench import PRECISION_PRESETS
+from panda_precision_bench.arguments import threshold_list
 from panda_precision_bench.registry import TASKS
 from panda_precision_bench.scripted import run_episode, scripted_policy
 
@@ -34,7 +36,7 @@ def success_rates(
 ) -> tuple[float, float, list[int]]:
     """Fractions of episodes solved at any step and at the final step, at ``preset`` (and horizon
     ``max_episode_steps``, the registry's if ``None``), and the step of first success of each solved one."""
-    env = gym.make(env_id, precision=preset, max_episode_steps=max_episode_steps)
+    env = gym.make(env_id, **_thresholds(preset), max_episode_steps=max_episode_steps)
     policy = scripted_policy(env)
     any_step = final_step = 0
     first_steps = []
@@ -49,7 +51,16 @@ def success_rates(
     return any_step / episodes, final_step / episodes, first_steps
 
 
+def _thresholds(preset: str) -> dict[str, Any]:
+    """``make``'s threshold arguments for ``preset``: a preset's name, or a distance in metres (``"0.002"``)."""
+    if preset in PRECISION_PRESETS:
+        return {"precision": preset}
+    return {"distance_threshold": float(preset)}
+
+
 def _threshold_label(preset: str) -> str:
+    if preset not in PRECISION_PRESETS:
+        return f"{float(preset) * 1000:g} mm"
     precision = PRECISION_PRESETS[preset]
     if precision.distance >= 0.01:
         return f"{precision.distance * 100:g} cm / {precision.rotation:g} rad"
@@ -66,8 +77,8 @@ def _percentiles(steps: list[int]) -> str:
 def markdown_table(
     results: dict[str, dict[str, tuple[float, float, list[int]]]], max_episode_steps: int | None
 ) -> str:
-    """The success table, with the steps of first success at the loosest preset (what horizons are set from)."""
-    presets = list(PRECISION_PRESETS)
+    """The success table, with the steps of first success at the loosest column (what horizons are set from)."""
+    presets = list(next(iter(results.values())))
     loosest = _threshold_label(presets[0]).split(" /")[0]
     lines = [
         "| env | steps | "
@@ -94,6 +105,12 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100, help="episodes per env and preset (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     parser.add_argument(
+        "--distance-thresholds",
+        type=threshold_list,
+        help="comma-separated distance thresholds in m instead of the presets (the rotation threshold stays "
+        "the task's default), e.g. 0.002,0.001,0.0005 to see how precise a task can be made",
+    )
+    parser.add_argument(
         "--max-episode-steps",
         type=int,
         help="horizon instead of the registry's (to see whether it limits precision)",
@@ -102,17 +119,21 @@ def main() -> None:
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
     env_ids = args.env or oracle_env_ids()
+    columns = [f"{t:g}" for t in args.distance_thresholds] if args.distance_thresholds else list(PRECISION_PRESETS)
     results: dict[str, dict[str, tuple[float, float, list[int]]]] = {}
-    with tqdm(total=len(env_ids) * len(PRECISION_PRESETS) * args.episodes, unit="episode") as progress:
+    with tqdm(total=len(env_ids) * len(columns) * args.episodes, unit="episode") as progress:
         for env_id in env_ids:
             results[env_id] = {}
-            for preset in PRECISION_PRESETS:
+            for preset in columns:
                 progress.set_description(f"{env_id} {preset}")
                 results[env_id][preset] = success_rates(
                     env_id, preset, args.episodes, args.seed, progress, args.max_episode_steps
                 )
     print(f"Oracle success, % of {args.episodes} seeded episodes: goal reached at any step / at the final step.")
-    print("Columns are the precision presets; the rotation threshold applies to orientation goals only.")
+    if args.distance_thresholds:
+        print("Columns are distance thresholds; orientation goals keep their task's rotation threshold.")
+    else:
+        print("Columns are the precision presets; the rotation threshold applies to orientation goals only.")
     print()
     print(markdown_table(results, args.max_episode_steps))
 

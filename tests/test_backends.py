@@ -86,6 +86,7 @@ def sbx_run(tmp_path_factory: pytest.TempPathFactory) -> RunDir:
     return run
 
 
+@pytest.mark.slow
 @needs_sbx
 def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: RunDir, capsys) -> None:
     run = sbx_run
@@ -121,6 +122,7 @@ def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: 
     assert [row["episodes"] for row in curve["results"]] == [2, 2]
 
 
+@pytest.mark.slow
 @needs_sbx
 def test_sbx_evidence_is_accepted_by_the_leaderboard(sbx_run: RunDir, tmp_path: Path) -> None:
     board = tmp_path / "board"

@@ -98,6 +98,7 @@ def test_existing_runs_are_protected(short_run: RunDir, capsys: pytest.CaptureFi
     assert "has strategy='future'" in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damaged", ["model.zip", "replay_buffer.pkl"])
 def test_a_truncated_checkpoint_is_reported(
     damaged: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -120,6 +121,7 @@ def test_ppb_has_the_baselines_commands_with_their_flags() -> None:
     assert build_parser().parse_args(["sweep", "--thresholds", "0.05", "--out", "x"]).thresholds == "0.05"
 
 
+@pytest.mark.slow
 def test_eval_defaults_to_the_precision_presets_thresholds() -> None:
     from panda_precision_bench.cli import build_parser
 
@@ -139,6 +141,7 @@ def test_eval_defaults_to_the_precision_presets_thresholds() -> None:
         ("baselines.leaderboard", "python -m baselines.leaderboard"),
     ],
 )
+@pytest.mark.slow
 def test_every_command_module_runs_with_python_m(module: str, prog: str) -> None:
     result = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
@@ -163,6 +166,7 @@ def test_train_rejects_bad_thresholds_as_flag_errors(
     assert f"argument {argv[0]}: {message}" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_resuming_a_run_killed_before_its_first_checkpoint_starts_it_again(
     short_run: RunDir, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -174,7 +174,7 @@ def test_add_rejects_faked_incomplete_and_out_of_range_runs(
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
 
-def test_add_re_evaluates_the_final_model_and_rejects_claims_it_does_not_reproduce(
+def test_add_re_evaluates_the_last_policy_and_rejects_claims_it_does_not_reproduce(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     run = _copy(trained, "seed0", tmp_path)
@@ -187,8 +187,10 @@ def test_add_re_evaluates_the_final_model_and_rejects_claims_it_does_not_reprodu
     assert not run.read_metrics()["evaluations"][-1]["outcomes"][0][2]  # the untrained policy fails
     _edit_metrics(run, claim_a_success)
     assert _add(tmp_path / "board", str(run.path)) == 2
-    error = capsys.readouterr().err
-    assert f"{run.path}: evaluations[-1].outcomes: the final model gives" in error
+    assert f"{run.path}: evaluations[2].chain: does not follow" in capsys.readouterr().err
+    _relink(run)
+    assert _add(tmp_path / "board", str(run.path)) == 2
+    assert f"{run.path}: evaluations[2].outcomes: the kept policy gives" in capsys.readouterr().err
 
 
 def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
@@ -235,6 +237,7 @@ def test_every_committed_spec_is_valid(path: Path) -> None:
     assert name == path.stem and spec["seeds"]
 
 
+@pytest.mark.slow
 def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -519,6 +522,7 @@ def test_recipe_1_fingerprints_read_as_todays_and_regroup_merges_their_entries(
     assert (directory / "seed1.json").exists()
 
 
+@pytest.mark.slow
 def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> None:
     from baselines.statistics import iqm_interval, probability_of_improvement
 
@@ -534,6 +538,7 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
     # a future run standing in for a next_future one: both labels changed, as the label check requires
     _edit_config(other, strategy="next_future", strategy_class="baselines.strategies.NextFutureHerReplayBuffer")
     _edit_metrics(other, lambda m: m["config"].update(strategy="next_future"))
+    _relink(other)  # the chain starts from the configuration
     assert _add(board, str(future.path)) == 0
     assert _add(board, str(other.path)) == 0
     readme = (board / "README.md").read_text()
@@ -547,6 +552,7 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
     assert profile in readme and (board / "figures" / profile).exists()
 
 
+@pytest.mark.slow
 def test_aggregate_keeps_one_seed_count_per_preset_and_backend(trained: Path, tmp_path: Path) -> None:
     """Comparisons of one preset and backend with other seed counts (three seeds a side at one threshold, one
     at another, as Push at 5 cm and 2 cm once had) aggregate over the count most of them share, and the
@@ -560,6 +566,7 @@ def test_aggregate_keeps_one_seed_count_per_preset_and_backend(trained: Path, tm
             for doc in docs:
                 doc["config"].update(strategy=strategy, distance_threshold=threshold)
                 doc["provenance"]["strategy_class"] = trained_by
+                _relink_record(doc)
             write_entry(board / "evidence", docs, "", 0.9, allow_dirty=False)
     assert leaderboard.main(["--dir", str(board), "render"]) == 0
     readme = (board / "README.md").read_text()
@@ -584,6 +591,7 @@ class FinalHerReplayBuffer(FutureHerReplayBuffer):
 '''
 
 
+@pytest.mark.slow
 def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -659,6 +667,7 @@ def _reach_specs(tmp_path: Path, **specs: dict) -> Path:
     return board
 
 
+@pytest.mark.slow
 def test_reproduce_check_retrains_seeds_and_finds_them_identical_on_this_machine(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -708,6 +717,7 @@ def test_agreement_tells_identical_close_and_parted_runs_apart() -> None:
     assert prefix.horizon == 2000 and prefix.bit_identical  # compared over the steps both ran
 
 
+@pytest.mark.slow
 def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -738,6 +748,7 @@ def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
     assert flags[flags.index("--backend") + 1] == "sb3" and flags[flags.index("--seed") + 1] == "0"
 
 
+@pytest.mark.slow
 def test_reproduce_trains_only_the_seeds_asked_for_and_with_the_ray_executor_on_ray(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -853,3 +864,87 @@ def test_the_readmes_results_table_is_the_leaderboards_summary() -> None:
     assert match, "the README lacks the results table markers"
     stale = "README results table is stale: paste `python -m baselines.leaderboard summary` into it"
     assert match.group(1).strip() == leaderboard.summary_table(root / "leaderboard").strip(), stale
+
+
+def _relink_record(record: dict) -> None:
+    """Recompute the chain of a metrics or evidence ``record`` after its configuration or evaluations were
+    edited, as a forger would."""
+    from baselines.kept_policy import chain_start, link
+
+    previous = chain_start(record["config"])
+    for evaluation in record["evaluations"]:
+        evaluation["chain"] = previous = link(previous, evaluation["policy_sha256"], evaluation)
+
+
+def _relink(run: RunDir) -> None:
+    _edit_metrics(run, _relink_record)
+
+
+def test_add_evaluates_every_kept_policy_again_and_refuses_a_bent_record(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = tmp_path / "board"
+    raised = _copy(trained, "seed0", tmp_path / "raised")  # every evaluation but the last claims all successes
+
+    def succeed(metrics: dict) -> None:
+        for evaluation in metrics["evaluations"][:-1]:
+            evaluation["outcomes"] = [[*o[:2], True, True, o[4]] for o in evaluation["outcomes"]]
+            evaluation["success_rate"] = evaluation["final_success_rate"] = 1.0
+
+    _edit_metrics(raised, succeed)
+    assert _add(board, str(raised.path)) == 2
+    assert f"{raised.path}/metrics.json" not in (err := capsys.readouterr().err) and "evaluations[0].chain" in err
+    _relink(raised)  # a consistent forgery: only evaluating the kept policies again shows it
+    assert _add(board, str(raised.path)) == 2
+    assert f"{raised.path}: evaluations[0].outcomes: the kept policy gives" in capsys.readouterr().err
+
+    swapped = _copy(trained, "seed1", tmp_path / "swapped")  # another run's policy in place of one
+    shutil.copyfile(RunDir(trained / "seed2").policy_file(400), swapped.policy_file(400))
+    assert _add(board, str(swapped.path)) == 2
+    assert "evaluations[2].policy_sha256: step000000400.npz is another policy" in capsys.readouterr().err
+
+    missing = _copy(trained, "seed2", tmp_path / "missing")
+    missing.policy_file(200).unlink()
+    assert _add(board, str(missing.path)) == 2
+    assert "evaluations[1]: its kept policy step000000200.npz is missing" in capsys.readouterr().err
+
+    assert not (board / "evidence").exists()
+    assert _add(board, str(_copy(trained, "seed2", tmp_path / "genuine").path)) == 0
+
+
+class _Payload:
+    """Unpickling this runs ``os.system``: what a crafted model file can carry."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        import os
+
+        return os.system, (f"touch {self.marker}",)
+
+
+def test_a_crafted_model_file_runs_no_code_under_add_verify_or_eval(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import base64
+    import zipfile
+
+    import cloudpickle
+
+    marker = tmp_path / "code_ran"
+    run = _copy(trained, "seed0", tmp_path / "crafted")
+    with zipfile.ZipFile(run.final_model) as archive:
+        files = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(files["data"])
+    data["observation_space"][":serialized:"] = base64.b64encode(cloudpickle.dumps(_Payload(marker))).decode()
+    files["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(run.final_model, "w") as archive:
+        for name, content in files.items():
+            archive.writestr(name, content)
+    board = tmp_path / "board"
+    assert _add(board, str(run.path)) == 0  # judged from its kept policies, plain arrays
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
+    capsys.readouterr()
+    assert evaluate.main([str(run.path), "--thresholds", "0.05", "--episodes", "2"]) == 0
+    assert not marker.exists()

@@ -35,6 +35,7 @@ def test_envs_lists_every_registered_env(capsys):
     assert all(line == line.rstrip() for line in out.splitlines())
 
 
+@pytest.mark.slow
 def test_envs_into_a_closed_pipe_exits_quietly():
     """`ppb envs | head -1`: the reader is gone before ppb writes (the pipe is closed at once)."""
     process = subprocess.Popen(PPB + ["envs"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -77,6 +78,7 @@ def test_demo_bad_input_is_a_clear_error(capsys, argv, message):
     assert err.startswith("error: ") and message in err  # the prefix of the baselines' commands
 
 
+@pytest.mark.slow
 def test_demo_video_without_a_display_renders_with_egl(tmp_path):
     video = tmp_path / "reach.mp4"
     command = PPB + ["demo", "PandaReach-v0", "--policy", "random", "--episodes", "1", "--video", str(video)]
@@ -87,6 +89,7 @@ def test_demo_video_without_a_display_renders_with_egl(tmp_path):
     assert video.stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_demo_render_without_a_display_says_what_to_do():
     command = PPB + ["demo", "PandaReach-v0", "--episodes", "1", "--render"]
     result = subprocess.run(command, capture_output=True, text=True, env=headless())
@@ -95,6 +98,7 @@ def test_demo_render_without_a_display_says_what_to_do():
     assert line.startswith("error: --render opens a window, but there is no display") and "--video" in line
 
 
+@pytest.mark.slow
 def test_console_script_lists_the_core_and_the_plugged_in_commands():
     ppb = shutil.which("ppb")
     assert ppb is not None, "the ppb console script is not installed (pip install -e .)"

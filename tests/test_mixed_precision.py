@@ -26,6 +26,7 @@ FLAGS = ["--backend", "sb3", "--env", "PandaReach-v0", "--strategy", "next_futur
          "bfloat16"]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_bfloat16_gradient_steps_keep_float32_weights_and_losses(tmp_path: Path, capsys) -> None:
     out = tmp_path / "run"
     assert train.main([*FLAGS, "--timesteps", "1100", "--out", str(out)]) == 0
@@ -187,6 +188,7 @@ def reach_env():
     env.close()
 
 
+@pytest.mark.slow
 @needs_sbx
 def test_sbx_bfloat16_gradient_steps_keep_float32_params_and_act_in_float32(reach_env) -> None:
     import jax
@@ -239,6 +241,7 @@ def test_sbx_bfloat16_gradient_steps_keep_float32_params_and_act_in_float32(reac
     assert not np.array_equal(actions, bfloat16_actions)  # which a bfloat16 apply would not be
 
 
+@pytest.mark.slow
 @needs_sbx
 def test_sbx_bfloat16_model_saves_float32_params_and_loads_plain(reach_env, tmp_path: Path) -> None:
     import jax
@@ -269,6 +272,7 @@ def test_sbx_bfloat16_model_saves_float32_params_and_loads_plain(reach_env, tmp_
     assert not any(getattr(leaf, "dtype", None) == jnp.bfloat16 for leaf in optimizer_state)
 
 
+@pytest.mark.slow
 @needs_sbx
 def test_sbx_bfloat16_run_records_its_dtype_and_resumes_with_it(tmp_path: Path) -> None:
     out = tmp_path / "run"

@@ -58,6 +58,7 @@ def test_loading_the_conf_says_it_defaults_to_the_paper_budget(
     assert "preset small (PPB_PRESET), strategy future (PPB_STRATEGY)" in notice and "days" not in notice
 
 
+@pytest.mark.slow
 def test_rl_zoo_trains_with_the_conf_and_logs_success(tmp_path: Path) -> None:
     command = [
         sys.executable, "-m", "rl_zoo3.train", "--algo", "tqc", "--env", "PandaReach-v0",
@@ -81,6 +82,7 @@ def test_rl_zoo_trains_with_the_conf_and_logs_success(tmp_path: Path) -> None:
     assert "distance_threshold: 0.02" in (run / "PandaReach-v0" / "args.yml").read_text()
 
 
+@pytest.mark.slow
 def test_rl_zoo_takes_the_paper_preset_by_default(tmp_path: Path) -> None:
     """The default (paper) entries are accepted by rl-zoo3 (100 steps, before learning starts: no updates)."""
     command = [

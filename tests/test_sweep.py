@@ -191,6 +191,7 @@ def test_progress_counts_steps_against_what_is_left_and_estimates_the_time(tmp_p
     assert out.rstrip().endswith(", about 31.7 min left")
 
 
+@pytest.mark.slow
 def test_failed_runs_are_reported_without_stopping_the_others(tmp_path, capsys):
     """One job: the broken run fails first, the next one still trains; a conflicting directory is reported."""
     plugin = tmp_path / "broken_her.py"
@@ -208,6 +209,7 @@ def test_failed_runs_are_reported_without_stopping_the_others(tmp_path, capsys):
     assert "sweep: 3 runs: 0 already done, 1 trained now, 2 failed" in captured.out
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_then_skips(tmp_path, capsys):
     """SIGKILL the sweep once seed0 is mid-run: its trainings die with it, the same command resumes every run
     that had a checkpoint from that checkpoint and completes the grid, and once more skips every run."""
@@ -246,6 +248,7 @@ def test_killed_sweep_resumes_then_skips(tmp_path, capsys):
     assert [log.read_text() for log in logs] == before  # no training started
 
 
+@pytest.mark.slow
 def test_backend_and_matmul_dtype_reach_every_run_and_are_checked(tmp_path, capsys):
     """The sweep passes --matmul-dtype to every training, and a finished run recorded with another backend or
     dtype than the sweep asks for is a conflict, never counted as done."""
@@ -275,6 +278,7 @@ def test_missing_ray_is_one_clear_error(tmp_path, capsys, monkeypatch):
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='needs Ray Tune: pip install -e ".[ray]"')
 def test_ray_sweep_retries_a_dead_worker_from_its_checkpoint(tmp_path):
     """Kill the Ray worker of a trial mid-run: Tune retries the trial, which resumes from the checkpoint."""

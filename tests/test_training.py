@@ -49,6 +49,7 @@ def _train_command(out: Path, *extra: str) -> list[str]:
     return [*TRAIN, "--out", str(out), "--no-progress", "--device", "cpu", *extra]
 
 
+@pytest.mark.slow
 def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -> None:
     out = tmp_path / "run"
     run = RunDir(out)
@@ -113,6 +114,7 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.slow
 def test_ctrl_c_says_what_was_kept_and_lost_and_how_to_resume(tmp_path: Path) -> None:
     out = tmp_path / "run"
     run = RunDir(out)

@@ -20,7 +20,7 @@ import io
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
@@ -59,25 +59,56 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--overwrite", action="store_true", help="replace the run's earlier precision_curve.* (default: refuse)"
     )
+    parser.add_argument(
+        "--trust-model-file",
+        action="store_true",
+        help="for a run of an older ppb train, which kept no policies: unpickle its SB3 model file (this can run "
+        "code: only for runs you made yourself)",
+    )
 
 
-def _policy_file(run_dir: RunDir) -> Path:
+def _model(run_dir: RunDir, device: str, trusted: bool) -> tuple[Any, Path]:
+    """The run's latest policy for prediction, and the file it came from. The policy the run kept at its last
+    evaluation is plain arrays, loaded into an agent built from the run's configuration: nothing in the run is
+    unpickled or executed. A run from before policies were kept has only SB3 model files, which are pickles
+    and are loaded (with the run's plugins) only where ``trusted`` (``--trust-model-file``) says the run is
+    the user's own."""
+    from baselines.kept_policy import load_policy_arrays, read_policy
+    from baselines.run_settings import recorded_settings
+    from baselines.strategies import load_plugins
+    from baselines.training import build_policy, load_policy
+
+    config = run_dir.read_config()
+    settings = recorded_settings(run_dir.read_config_json())
+    kept = sorted(run_dir.policies.glob("step*.npz")) if run_dir.policies.is_dir() else []
+    if kept:
+        model = build_policy(config, settings, device)
+        load_policy_arrays(model, settings["backend"], read_policy(kept[-1]))
+        if not run_dir.final_model.exists():
+            print(f"note: the run is not finished; evaluating its policy of {kept[-1].stem}", file=sys.stderr)
+        return model, kept[-1]
+    if not trusted:
+        raise UserError(
+            f"{run_dir.path} kept no policies (a run of an older ppb train): evaluating it means unpickling its "
+            "SB3 model file, which can run code; pass --trust-model-file for a run you made yourself"
+        )
+    try:
+        load_plugins(config.plugins)
+    except ValueError as error:
+        raise UserError(str(error)) from None
     if run_dir.final_model.exists():
-        return run_dir.final_model
+        return load_policy(run_dir.final_model, device, settings["backend"]), run_dir.final_model
     checkpoint = run_dir.latest_checkpoint()
     if checkpoint is None:
         raise UserError(f"{run_dir.path} has neither a final model nor a checkpoint")
     print(f"note: the run is not finished; evaluating its checkpoint {checkpoint.name}", file=sys.stderr)
-    return checkpoint / "model.zip"
+    return load_policy(checkpoint / "model.zip", device, settings["backend"]), checkpoint / "model.zip"
 
 
 def _evaluate(args: argparse.Namespace) -> int:
     from baselines.evaluation import EVAL_SEED_OFFSET, HELD_OUT_SEED_OFFSET, precision_curve
     from baselines.plotting import plot_precision_curve
-    from baselines.run_settings import recorded_settings
     from baselines.rundir import RunDir, atomic_write_json, atomic_write_text
-    from baselines.strategies import load_plugins
-    from baselines.training import load_policy
 
     run_dir = RunDir(args.run_dir)
     config = run_dir.read_config()
@@ -87,12 +118,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             f"{run_dir.path} already holds {', '.join(earlier)} of an earlier evaluation: pass --overwrite to "
             "replace them, or move them away"
         )
-    try:
-        load_plugins(config.plugins)
-    except ValueError as error:
-        raise UserError(str(error)) from None
-    policy = _policy_file(run_dir)
-    model = load_policy(policy, args.device, recorded_settings(run_dir.read_config_json())["backend"])
+    model, policy = _model(run_dir, args.device, args.trust_model_file)
     rotation = config.rotation_threshold if args.rotation_threshold is None else args.rotation_threshold
     seed = config.seed + HELD_OUT_SEED_OFFSET if args.seed is None else args.seed
     training_seed = config.seed + EVAL_SEED_OFFSET
