@@ -6,8 +6,9 @@ Objective over a selection ``A`` of ``n`` candidates with relabelled goals ``g_i
 
     F(A) = sum_{v in V} max_{a in A} s(v, a)  +  lambda_t * sum_{a in A} p_a
 
-- diversity, a facility-location term on the candidates' 1-nearest-neighbour graph as in the CHER reference
-  code: ``s(v, v) = 1``, ``s(v, nn(v)) = exp(-d(v, nn(v))^2 / mean_nn_distance^2)``, 0 otherwise;
+- diversity, a facility-location term on the candidates' 1-nearest-neighbour graph: a selected point covers
+  itself fully, ``s(v, v) = 1``, and its nearest neighbour by ``s(v, nn(v)) = exp(-d(v, nn(v))^2 /
+  mean_nn_distance^2)``, 0 otherwise;
 - proximity ``p_a = max_i d_i - d_a >= 0`` with ``d_a`` the distance of the relabelled goal from the
   episode's desired goal (the paper's proximity to the desired goals; the shift by ``max_i d_i`` changes no
   selection of ``n`` and keeps ``F`` monotone, so greedy selection keeps its ``1 - 1/e`` guarantee);
@@ -15,10 +16,11 @@ Objective over a selection ``A`` of ``n`` candidates with relabelled goals ``g_i
   and ``eta = 1e-4`` (the reference code's ``lambda_starter`` and ``learning_rate``);
 - the pool is ``candidate_multiple = 2`` times the relabelled part (the reference selects 64 of 128).
 
-Selection is greedy in vectorised rounds (:func:`greedy_selection`): a candidate's marginal gain depends only
-on the coverage of itself and of the points whose nearest neighbour it is, so picks that are not graph
-neighbours leave each other's gains unchanged, and a round takes every candidate ranked above all its graph
-neighbours. The reference instead evaluates 3 random candidates per pick in pure Python (stochastic greedy).
+Selection is sequential greedy, computed in vectorised rounds (:func:`greedy_selection`): a candidate's marginal
+gain depends only on the coverage of itself and of the points whose nearest neighbour it is, so picks that are
+not graph neighbours leave each other's gains unchanged, and a round takes the best-ranked candidates up to the
+first graph neighbour of a better one. The reference instead evaluates 3 random candidates per pick in pure
+Python (stochastic greedy).
 Nearest neighbours are searched within chunks of ``NEIGHBOUR_CHUNK = 128`` candidates, the reference's whole
 pool (ours is an i.i.d. draw, so a chunk is a random subset), which keeps the cost linear in the pool size;
 in float32 on mean-centred goals, so neighbours closer than about 0.1 mm are not told apart.
@@ -77,6 +79,7 @@ def facility_location_objective(
     """``F(A)`` of the module docstring for the candidate indices ``selected``."""
     chosen = np.zeros(len(neighbour), dtype=bool)
     chosen[np.asarray(selected, dtype=int)] = True
+    similarity = np.asarray(similarity, dtype=np.float64)  # summed in float64, as the greedy gains are
     coverage = np.where(chosen, 1.0, np.where(chosen[neighbour], similarity, 0.0))
     return float(coverage.sum() + weight * proximity[chosen].sum())
 
@@ -84,11 +87,14 @@ def facility_location_objective(
 def greedy_selection(
     neighbour: np.ndarray, similarity: np.ndarray, proximity: np.ndarray, weight: float, n: int
 ) -> np.ndarray:
-    """Indices of ``n`` candidates chosen greedily for ``F`` (module docstring), in rounds: each round ranks
-    the remaining candidates by marginal gain and takes, best first, those ranked before every graph
-    neighbour (no pick of a round changes another's gain, since a gain depends only on the coverage of the
-    candidate and of the points whose nearest neighbour it is). The round's best candidate is always taken,
-    so the first pick is sequential greedy's, and gains are recomputed between rounds."""
+    """Indices of ``n`` candidates chosen by sequential greedy for ``F`` (module docstring), the picks of one
+    step at a time, computed in rounds. A gain depends only on the coverage of the candidate and of the points
+    whose nearest neighbour it is, so picks that are not graph neighbours leave each other's gains unchanged,
+    and gains only shrink. Each round ranks the remaining candidates by marginal gain (ties to the lower index,
+    as ``argmax``), sets aside those with a better-ranked graph neighbour, whose gains the better-ranked picks
+    lower, computes what those lowered gains are, and takes the others in rank order until one of the set-aside
+    candidates would rank above the next: each pick is then sequential greedy's next, in its order (a tie
+    ends the round, which is never wrong). Gains are recomputed between rounds."""
     count = len(neighbour)
     if not 0 <= n <= count:
         raise ValueError(f"cannot select {n} of {count} candidates")
@@ -98,14 +104,22 @@ def greedy_selection(
     others = np.flatnonzero(neighbour != np.arange(count))  # points covered by a neighbour besides themselves
     picks: list[np.ndarray] = []
     taken = 0
+
+    def gains_at(cover: np.ndarray) -> np.ndarray:
+        spill = np.maximum(similarity[others] - cover[others], 0.0)
+        return base + (1.0 - cover) + np.bincount(neighbour[others], weights=spill, minlength=count)
+
+    def covered_by(chosen: np.ndarray, cover: np.ndarray) -> np.ndarray:
+        cover = cover.copy()
+        cover[chosen] = 1.0
+        picked = np.zeros(count, dtype=bool)
+        picked[chosen] = True
+        reached = others[picked[neighbour[others]]]
+        cover[reached] = np.maximum(cover[reached], similarity[reached])
+        return cover
+
     while taken < n:
-        gains = (
-            base
-            + (1.0 - coverage)
-            + np.bincount(
-                neighbour[others], weights=np.maximum(similarity[others] - coverage[others], 0.0), minlength=count
-            )
-        )
+        gains = gains_at(coverage)
         candidates = np.flatnonzero(remaining)
         order = candidates[np.argsort(-gains[candidates], kind="stable")]
         rank = np.full(count, count)
@@ -114,11 +128,18 @@ def greedy_selection(
         first_neighbour = np.full(count, count)  # best rank among each candidate's graph neighbours
         np.minimum.at(first_neighbour, neighbour[edge], rank[edge])
         np.minimum.at(first_neighbour, edge, rank[neighbour[edge]])
-        batch = order[rank[order] < first_neighbour[order]][: n - taken]
+        # Candidates without a better-ranked graph neighbour change no gain of each other: taken in rank order,
+        # each is sequential greedy's next pick unless a skipped one (a neighbour of an earlier pick, whose gain
+        # the picks before it lowered to exactly ``lowered``) still ranks above it; the round stops there.
+        free = rank[order] < first_neighbour[order]
+        lowered = gains_at(covered_by(order[free], coverage))[order]
+        skipped_best = np.maximum.accumulate(np.where(free, -np.inf, lowered))
+        ahead = np.concatenate(([-np.inf], skipped_best[:-1]))
+        overtaken = free & ~(gains[order] > ahead)
+        stop = int(np.argmax(overtaken)) if overtaken.any() else len(order)
+        batch = order[:stop][free[:stop]][: n - taken]
         remaining[batch] = False
-        coverage[batch] = 1.0
-        covered = others[~remaining[neighbour[others]]]
-        coverage[covered] = np.maximum(coverage[covered], similarity[covered])
+        coverage = covered_by(batch, coverage)
         picks.append(batch)
         taken += len(batch)
     return np.concatenate(picks) if picks else np.zeros(0, dtype=int)

@@ -106,8 +106,11 @@ def read_policy(path: Path) -> dict[str, np.ndarray]:
 
 
 def chain_start(config: dict[str, Any]) -> str:
-    """The link before a run's first evaluation: the SHA-256 of its configuration (``RunConfig.to_json``)."""
-    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
+    """The link before a run's first evaluation: the SHA-256 of its configuration (``RunConfig.to_json``) but
+    the budget, which ``--resume --timesteps`` may extend (the evidence checks the last evaluation against
+    the budget)."""
+    fixed = {name: value for name, value in config.items() if name != "timesteps"}
+    return hashlib.sha256(json.dumps(fixed, sort_keys=True).encode()).hexdigest()
 
 
 #: The fields of an evaluation record that its link covers (all but the link and the wall time, which a

@@ -212,27 +212,35 @@ def sequential_greedy(neighbour, similarity, proximity, weight, n) -> list[int]:
     return chosen
 
 
-@pytest.mark.parametrize("weight", [0.0, 0.3, 5.0])
-def test_greedy_selection_is_within_the_greedy_guarantee(weight: float) -> None:
+@pytest.mark.parametrize("weight", [0.0, 0.3, 5.0, 100.0])
+def test_greedy_selection_is_sequential_greedy_and_within_its_guarantee(weight: float) -> None:
     rng = np.random.default_rng(7)
-    values = []
-    for _ in range(6):
-        points = rng.normal(size=(11, 3))
+    for trial in range(40):
+        points = rng.normal(size=(11 if trial < 8 else 60, 3))
         neighbour, similarity = nearest_neighbour_graph(points)
         proximity = rng.uniform(0.0, 1.0, size=len(points))
-        picks = greedy_selection(neighbour, similarity, proximity, weight, 4)
-        sequential = sequential_greedy(neighbour, similarity, proximity, weight, 4)
-        assert picks[0] == sequential[0] and len(set(picks.tolist())) == 4
-        best = max(
-            facility_location_objective(list(subset), neighbour, similarity, proximity, weight)
-            for subset in itertools.combinations(range(len(points)), 4)
-        )
-        value = facility_location_objective(picks, neighbour, similarity, proximity, weight)
-        assert (1 - 1 / math.e) * best <= value <= best + 1e-12
-        greedy = facility_location_objective(sequential, neighbour, similarity, proximity, weight)
-        values.append((value, greedy, best))
-    # rounds lose little against sequential greedy on these sets
-    assert np.mean([v / g for v, g, _ in values]) > 0.95
+        n = 4 if trial < 8 else 30
+        picks = greedy_selection(neighbour, similarity, proximity, weight, n)
+        assert picks.tolist() == sequential_greedy(neighbour, similarity, proximity, weight, n)
+        if trial < 8:  # small enough for the optimum by brute force
+            best = max(
+                facility_location_objective(list(subset), neighbour, similarity, proximity, weight)
+                for subset in itertools.combinations(range(len(points)), n)
+            )
+            value = facility_location_objective(picks, neighbour, similarity, proximity, weight)
+            assert (1 - 1 / math.e) * best <= value <= best + 1e-12
+
+
+def test_greedy_selection_does_not_take_a_candidate_before_a_better_skipped_one() -> None:
+    # 0 and 1 are each other's nearest neighbours, so are 2 and 3. Rounds that take every candidate ranked
+    # before its own neighbours took 0, then 2 ahead of 1, whose gain stays larger: {0, 2}, F = 13.7 where
+    # sequential greedy (and the optimum) gives {0, 1}, F = 21
+    points = np.array([[0.0, 0.0, 0.0], [0.001, 0.0, 0.0], [0.5, 0.0, 0.0], [0.501, 0.0, 0.0]])
+    neighbour, similarity = nearest_neighbour_graph(points)
+    proximity = np.array([10.0, 9.0, 1.0, 0.0])
+    picks = greedy_selection(neighbour, similarity, proximity, 1.0, 2)
+    assert picks.tolist() == [0, 1]
+    assert facility_location_objective(picks, neighbour, similarity, proximity, 1.0) == pytest.approx(21.0)
 
 
 def test_nearest_neighbour_graph_within_chunks() -> None:
