@@ -481,13 +481,33 @@ def _outputs(board: Path) -> _Outputs:
     return _Outputs(entries, current, problems, _csv_text(rows), readme, pools, figures)
 
 
-def _plot_figures(board: Path, entries: Sequence[Entry], pools: dict[str, _Pool]) -> None:
-    from baselines.plotting import plot_curve_panel, seeds_label
-    from baselines.statistics import plot_performance_profiles
+@dataclass(frozen=True)
+class _Figure:
+    """One generated figure: what it shows, and the digest of that data, which its PNG carries."""
 
-    figures = board / "figures"
-    for stale in figures.glob("*.png"):
-        stale.unlink()
+    name: str
+    title: str
+    lines: dict[str, list[LearningCurve]] | None  # a group's learning curves, or
+    scores: dict[str, np.ndarray] | None  # a pool's scores (performance profiles)
+
+    @property
+    def digest(self) -> str:
+        if self.lines is not None:
+            shown: Any = {
+                label: [[curve.timesteps.tolist(), curve.success.tolist()] for curve in curves]
+                for label, curves in self.lines.items()
+            }
+        else:
+            shown = {name: np.asarray(values).tolist() for name, values in (self.scores or {}).items()}
+        text = json.dumps({"title": self.title, "shown": shown}, sort_keys=True)
+        return "data sha256 " + hashlib.sha256(text.encode()).hexdigest()
+
+
+def _figures(entries: Sequence[Entry], pools: dict[str, _Pool]) -> list[_Figure]:
+    """Every figure ``render`` writes: one per comparison group, one performance profile per pool."""
+    from baselines.plotting import seeds_label
+
+    found = []
     for group in _groups(entries).values():
         lines = {
             f"{strategy} ({seeds_label(len(entry.seeds))})": [_curve(doc, "success_rate") for doc in entry.seeds]
@@ -495,9 +515,24 @@ def _plot_figures(board: Path, entries: Sequence[Entry], pools: dict[str, _Pool]
         }
         key = next(iter(group.values())).key
         title = f"{key['env_id']} at {_thresholds(key)} [{key['preset']}, {settings_label(key)}]"
-        plot_curve_panel(lines, title, figures / f"{_group_slug(group)}.png")
+        found.append(_Figure(f"{_group_slug(group)}.png", title, lines, None))
     for name, pool in pools.items():
-        plot_performance_profiles(pool.scores, figures / _profile_name(name), f"max success rate tau ({name})")
+        found.append(_Figure(_profile_name(name), f"max success rate tau ({name})", None, pool.scores))
+    return found
+
+
+def _plot_figures(board: Path, entries: Sequence[Entry], pools: dict[str, _Pool]) -> None:
+    from baselines.plotting import plot_curve_panel
+    from baselines.statistics import plot_performance_profiles
+
+    figures = board / "figures"
+    for stale in figures.glob("*.png"):
+        stale.unlink()
+    for figure in _figures(entries, pools):
+        if figure.lines is not None:
+            plot_curve_panel(figure.lines, figure.title, figures / figure.name, description=figure.digest)
+        else:
+            plot_performance_profiles(figure.scores, figures / figure.name, figure.title, figure.digest)
 
 
 def _refuse_problems(problems: Sequence[str]) -> None:
@@ -618,9 +653,15 @@ def verify(board: Path) -> tuple[list[str], list[str]]:
         path = board / name
         if not path.exists() or path.read_text(encoding="utf-8") != text:
             problems.append(f"{path}: differs from what the evidence gives (run `render`)")
-    for name in outputs.figures:
-        if not (board / "figures" / name).exists():
-            problems.append(f"{board / 'figures' / name}: missing (run `render`)")
+    from baselines.plotting import png_description
+
+    for figure in _figures(outputs.current, outputs.pools):
+        path = board / "figures" / figure.name
+        if not path.exists():
+            problems.append(f"{path}: missing (run `render`)")
+        elif png_description(path) != figure.digest:
+            problems.append(f"{path}: shows other data than the evidence gives (run `render`)")
+    problems += _spec_problems(board, entries)
     for entry in entries:
         commits = {commit for doc in entry.seeds for commit in run_commits(doc["provenance"])}
         if any(_is_dirty(commit) for commit in commits) and not entry.allow_dirty:
@@ -638,6 +679,30 @@ def verify(board: Path) -> tuple[list[str], list[str]]:
         elif entry.stale and not differs:
             problems.append(f"{entry.name}: marked stale ({entry.stale}) but its dynamics are today's")
     return problems, stale
+
+
+def _spec_problems(board: Path, entries: Sequence[Entry]) -> list[str]:
+    """Where an entry no longer matches the spec it was added under (a spec edited after its runs were added,
+    or removed): its configuration, run settings or seeds."""
+    problems = []
+    for entry in entries:
+        if not entry.spec:
+            continue
+        try:
+            _, spec = load_spec(board, entry.spec)
+        except UserError as error:
+            problems.append(f"{entry.name}: spec {entry.spec}: {error}")
+            continue
+        for doc in entry.seeds:
+            seed = doc["config"]["seed"]
+            where = f"{entry.name}: seed {seed}"
+            if seed not in spec["seeds"]:
+                problems.append(f"{where}: not a seed of spec {entry.spec} (its seeds: {spec['seeds']})")
+            different = _differences(doc["config"], _spec_config(spec, seed))
+            recorded = recorded_settings(doc["provenance"])
+            different += [f"{n} {recorded[n]!r} (spec: {spec[n]!r})" for n in SETTINGS if recorded[n] != spec[n]]
+            problems += [f"{where}: config.{difference}, spec {entry.spec} changed?" for difference in different]
+    return problems
 
 
 def retire(board: Path, names: Sequence[str], why: str) -> list[Entry]:

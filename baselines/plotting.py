@@ -44,11 +44,28 @@ def _draw_curves(axis, lines: dict[str, Sequence[LearningCurve]], title: str, yl
     axis.legend(loc="lower right", fontsize="small")
 
 
-def _save(figure, out: Path) -> None:
+def _save(figure, out: Path, description: str | None = None) -> None:
+    """Write ``figure`` as a PNG; ``description`` goes into its ``Description`` text chunk (the leaderboard
+    writes there a digest of the data a figure shows, which ``verify`` checks)."""
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=120)
+    figure.savefig(out, dpi=120, metadata={"Description": description} if description else None)
     plt.close(figure)
+
+
+def png_description(path: Path) -> str | None:
+    """The ``Description`` text chunk of the PNG at ``path`` (``None`` where it has none)."""
+    import struct
+
+    data = path.read_bytes()
+    offset = 8  # the signature
+    while offset + 8 <= len(data):
+        (length,), kind = struct.unpack(">I", data[offset : offset + 4]), data[offset + 4 : offset + 8]
+        body = data[offset + 8 : offset + 8 + length]
+        if kind == b"tEXt" and body.startswith(b"Description\0"):
+            return body.split(b"\0", 1)[1].decode("latin-1")
+        offset += 12 + length
+    return None
 
 
 def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "success_rate") -> None:
@@ -78,13 +95,17 @@ def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "succe
 
 
 def plot_curve_panel(
-    lines: dict[str, Sequence[LearningCurve]], title: str, out: Path, ylabel: str = "success rate"
+    lines: dict[str, Sequence[LearningCurve]],
+    title: str,
+    out: Path,
+    ylabel: str = "success rate",
+    description: str | None = None,
 ) -> None:
     """One panel: per label, the seed mean of its learning curves with a band of one (population) standard
-    deviation."""
+    deviation; ``description`` as :func:`_save` takes it."""
     figure, axis = plt.subplots(figsize=(6, 4.2))
     _draw_curves(axis, lines, title, ylabel)
-    _save(figure, out)
+    _save(figure, out, description)
 
 
 def plot_precision_curve(curve: Sequence[tuple[float, EvalResult]], title: str, out: Path) -> None:

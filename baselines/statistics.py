@@ -94,9 +94,11 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> tuple[float, flo
     return points["pair"], *intervals["pair"]
 
 
-def plot_performance_profiles(scores: Mapping[str, np.ndarray], out: Path, xlabel: str) -> None:
+def plot_performance_profiles(
+    scores: Mapping[str, np.ndarray], out: Path, xlabel: str, description: str | None = None
+) -> None:
     """Performance profiles: per strategy, the fraction of runs (over all tasks) scoring above each threshold
-    tau in [0, 1], with 95% bootstrap bands."""
+    tau in [0, 1], with 95% bootstrap bands; ``description`` goes into the PNG's Description text chunk."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -115,5 +117,5 @@ def plot_performance_profiles(scores: Mapping[str, np.ndarray], out: Path, xlabe
     axis.legend(axis.get_lines(), list(scores), loc="lower left", fontsize="small")  # one line per strategy
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=120)
+    figure.savefig(out, dpi=120, metadata={"Description": description} if description else None)
     plt.close(figure)

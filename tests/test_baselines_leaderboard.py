@@ -421,6 +421,17 @@ def test_verify_recomputes_every_row_and_fails_on_stale_dynamics_until_they_are_
     assert leaderboard.main(verify) == 0
     capsys.readouterr()
 
+    (figure,) = (board / "figures").glob("PandaReach-v0_*.png")  # a figure of other data in its place
+    original = figure.read_bytes()
+    from baselines.metrics import LearningCurve
+    from baselines.plotting import plot_curve_panel
+
+    other = LearningCurve(np.array([0, 200, 400]), np.array([1.0, 1.0, 1.0]))
+    plot_curve_panel({"future (1 seed)": [other]}, "other", figure, description="data sha256 0")
+    assert leaderboard.main(verify) == 1
+    assert f"{figure}: shows other data than the evidence gives" in capsys.readouterr().err
+    figure.write_bytes(original)
+
     results = (board / "results.csv").read_text()
     (board / "results.csv").write_text(results.replace(",0 1,", ",0 1 2,").replace("future", "next_future"))
     assert leaderboard.main(verify) == 1
@@ -665,6 +676,21 @@ def _reach_specs(tmp_path: Path, **specs: dict) -> Path:
     for name, fields in specs.items():
         (board / "specs" / f"{name}.json").write_text(json.dumps({**base, **fields}))
     return board
+
+
+def test_verify_fails_when_a_spec_changes_after_its_runs_were_added(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = _reach_specs(tmp_path, reach={"seeds": [0, 1], "timesteps": 400, "eval_freq": 200, "eval_episodes": 3})
+    assert _add(board, str(_copy(trained, "seed0", tmp_path).path), "--spec", "reach") == 0
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
+    spec = board / "specs" / "reach.json"
+    spec.write_text(spec.read_text().replace('"eval_episodes": 3', '"eval_episodes": 5'))
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 1
+    assert "seed 0: config.eval_episodes 3 (spec: 5), spec reach changed?" in capsys.readouterr().err
+    spec.write_text(spec.read_text().replace('"eval_episodes": 5', '"eval_episodes": 3').replace("[0, 1]", "[1]"))
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 1
+    assert "seed 0: not a seed of spec reach" in capsys.readouterr().err
 
 
 @pytest.mark.slow
