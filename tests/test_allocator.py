@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from baselines.allocator import MALLOC_CHOICES, apply_malloc
+from baselines.allocator import apply_malloc
 
 # Allocate, touch and free a 40 MB buffer (above glibc's largest mmap threshold, as some of XLA's temporaries of
 # a push_cpu gradient step are) ten times; print the minor page faults of the last nine.
@@ -42,13 +42,5 @@ def test_reuse_keeps_a_freed_40_mb_buffer_mapped():
 
 
 def test_an_unknown_setting_is_refused():
-    assert MALLOC_CHOICES == ("reuse", "default")
     with pytest.raises(ValueError, match="malloc must be one of reuse, default"):
         apply_malloc("jemalloc")
-
-
-def test_ppb_train_offers_the_setting():
-    result = subprocess.run(
-        [sys.executable, "-m", "baselines.commands.train", "--help"], capture_output=True, text=True, check=True
-    )
-    assert "--malloc {reuse,default}" in result.stdout

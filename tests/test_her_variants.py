@@ -26,7 +26,7 @@ from baselines.curriculum import (
 from baselines.prioritisation import CLIP_ENERGY, CONTROL_PERIOD, GRAVITY, trajectory_energy
 from baselines.strategies import get_strategy
 from panda_precision_bench.goals import GoalLayout, yaw_quaternion
-from tests.test_her_strategies import BUFFER_SIZE, N_ENVS, STEPS_PER_ENV, K, TaggedGoalEnv, relabelled
+from tests.her_buffers import BUFFER_SIZE, N_ENVS, STEPS_PER_ENV, K, TaggedGoalEnv, relabelled
 
 VARIANTS = ["ebp_future", "ebp_next_future", "cher_future", "cher_next_future"]
 POINT = GoalLayout(1, False)
