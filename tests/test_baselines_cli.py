@@ -45,6 +45,7 @@ def test_eval_writes_a_precision_curve(short_run: RunDir, capsys: pytest.Capture
     assert code == 0
     out = capsys.readouterr().out
     assert "PandaReach-v0 future [small]" in out and "0.01" in out
+    assert "seed 0, 100 steps" in out  # the policy kept at the run's last evaluation
     results = json.loads((short_run.path / "precision_curve.json").read_text())["results"]
     assert [row["distance_threshold"] for row in results] == [0.2, 0.05, 0.01]
     success = [row["success_rate"] for row in results]

@@ -275,6 +275,7 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
         leaderboard.load_spec(board, "bad")
 
 
+@pytest.mark.slow
 def test_plot_puts_chosen_entries_on_one_panel_labelled_by_what_differs(
     trained: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -906,6 +907,7 @@ def _relink(run: RunDir) -> None:
     _edit_metrics(run, _relink_record)
 
 
+@pytest.mark.slow
 def test_add_evaluates_every_kept_policy_again_and_refuses_a_bent_record(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -950,6 +952,7 @@ class _Payload:
         return os.system, (f"touch {self.marker}",)
 
 
+@pytest.mark.slow
 def test_a_crafted_model_file_runs_no_code_under_add_verify_or_eval(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

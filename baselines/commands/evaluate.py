@@ -84,6 +84,7 @@ def _model(run_dir: RunDir, device: str, trusted: bool) -> tuple[Any, Path]:
     if kept:
         model = build_policy(config, settings, device)
         load_policy_arrays(model, settings["backend"], read_policy(kept[-1]))
+        model.num_timesteps = int(kept[-1].stem.removeprefix("step"))  # the step the policy was kept at
         if not run_dir.final_model.exists():
             print(f"note: the run is not finished; evaluating its policy of {kept[-1].stem}", file=sys.stderr)
         return model, kept[-1]
