@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from baselines.errors import UserError
+from baselines.rundir import METRIC_COLUMNS, atomic_write_bytes
 
 __all__ = [
     "chain_problems",
@@ -87,8 +88,6 @@ def policy_digest(arrays: dict[str, np.ndarray]) -> str:
 
 def write_policy(path: Path, arrays: dict[str, np.ndarray]) -> str:
     """Write ``arrays`` to ``path`` (``.npz``, atomically) and return their :func:`policy_digest`."""
-    from baselines.rundir import atomic_write_bytes
-
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     atomic_write_bytes(path, buffer.getvalue())
@@ -113,17 +112,9 @@ def chain_start(config: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(fixed, sort_keys=True).encode()).hexdigest()
 
 
-#: The fields of an evaluation record that its link covers (all but the link and the wall time, which a
-#: resumed run recomputes).
-LINKED_FIELDS = (
-    "timesteps",
-    "success_rate",
-    "final_success_rate",
-    "mean_return",
-    "episodes",
-    "eval_seed",
-    "outcomes",
-)
+#: The fields of an evaluation record that its link covers: the metrics and the episodes' outcomes, but the
+#: wall time, which a resumed run recomputes.
+LINKED_FIELDS = (*(name for name in METRIC_COLUMNS if name != "wall_time_s"), "outcomes")
 
 
 def link(previous: str, policy: str, evaluation: dict[str, Any]) -> str:
