@@ -694,15 +694,25 @@ def _spec_problems(board: Path, entries: Sequence[Entry]) -> list[str]:
             problems.append(f"{entry.name}: spec {entry.spec}: {error}")
             continue
         for doc in entry.seeds:
-            seed = doc["config"]["seed"]
-            where = f"{entry.name}: seed {seed}"
-            if seed not in spec["seeds"]:
-                problems.append(f"{where}: not a seed of spec {entry.spec} (its seeds: {spec['seeds']})")
-            different = _differences(doc["config"], _spec_config(spec, seed))
-            recorded = recorded_settings(doc["provenance"])
-            different += [f"{n} {recorded[n]!r} (spec: {spec[n]!r})" for n in SETTINGS if recorded[n] != spec[n]]
-            problems += [f"{where}: config.{difference}, spec {entry.spec} changed?" for difference in different]
+            where = f"{entry.name}: seed {doc['config']['seed']}"
+            problems += [
+                f"{where}: {m}, spec {entry.spec} changed?" for m in _spec_mismatches(doc, entry.spec, spec)
+            ]
     return problems
+
+
+def _spec_mismatches(doc: dict[str, Any], name: str, spec: dict[str, Any]) -> list[str]:
+    """How the seed file ``doc`` differs from spec ``name``: its seed, each configuration field and each run
+    setting, each named by where it lives in the record."""
+    seed = doc["config"]["seed"]
+    found = [f"config.seed: {seed} is not a seed of spec {name}"] if seed not in spec["seeds"] else []
+    found += [f"config.{difference}" for difference in _differences(doc["config"], _spec_config(spec, seed))]
+    recorded = recorded_settings(doc["provenance"])
+    return found + [
+        f"provenance.{setting} {recorded[setting]!r} (spec: {spec[setting]!r})"
+        for setting in SETTINGS
+        if recorded[setting] != spec[setting]
+    ]
 
 
 def retire(board: Path, names: Sequence[str], why: str) -> list[Entry]:
@@ -890,15 +900,7 @@ def validate_runs(
                 if _is_dirty(commit)
             ]
         if spec is not None and not found:
-            name, values = spec
-            if doc["config"]["seed"] not in values["seeds"]:
-                found.append(f"{run.path}: config.seed: {doc['config']['seed']} is not a seed of spec {name}")
-            different = _differences(doc["config"], _spec_config(values, doc["config"]["seed"]))
-            found += [f"{run.path}: config.{difference}" for difference in different]
-            recorded = recorded_settings(doc["provenance"])
-            for name in SETTINGS:
-                if recorded[name] != values[name]:
-                    found.append(f"{run.path}: provenance.{name} {recorded[name]!r} (spec: {values[name]!r})")
+            found += [f"{run.path}: {mismatch}" for mismatch in _spec_mismatches(doc, *spec)]
         problems += found
         if not found:
             docs.append((run, doc))

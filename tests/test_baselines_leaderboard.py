@@ -691,7 +691,7 @@ def test_verify_fails_when_a_spec_changes_after_its_runs_were_added(
     assert "seed 0: config.eval_episodes 3 (spec: 5), spec reach changed?" in capsys.readouterr().err
     spec.write_text(spec.read_text().replace('"eval_episodes": 5', '"eval_episodes": 3').replace("[0, 1]", "[1]"))
     assert leaderboard.main(["--dir", str(board), "verify"]) == 1
-    assert "seed 0: not a seed of spec reach" in capsys.readouterr().err
+    assert "seed 0: config.seed: 0 is not a seed of spec reach, spec reach changed?" in capsys.readouterr().err
 
 
 @pytest.mark.slow
