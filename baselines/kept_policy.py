@@ -3,10 +3,10 @@
 At every evaluation a run writes its actor's parameters to ``policies/step<N>.npz`` (NumPy arrays only: tens
 to hundreds of KB, never the replay buffer) and records in that evaluation the policy's digest and a link,
 the SHA-256 of the previous link, the digest and the evaluation's own record; the first link starts from the
-SHA-256 of the run's configuration. ``leaderboard add`` loads every kept policy into an agent built from the
-validated configuration, without unpickling anything, evaluates it again on the recorded episodes and checks
-the chain. That shows a record consistent with its policies and its configuration; only ``reproduce --check``
-shows that the configuration trains them.
+SHA-256 of the run's configuration (but its budget). ``leaderboard add`` loads every kept policy into an
+agent built from the validated configuration, without unpickling anything, evaluates it again on the recorded
+episodes and checks the chain. That shows a record consistent with its policies and its configuration; only
+``reproduce --check`` shows that the configuration trains them.
 """
 
 from __future__ import annotations
@@ -52,11 +52,7 @@ def policy_arrays(model: Any, backend: str) -> dict[str, np.ndarray]:
 def load_policy_arrays(model: Any, backend: str, arrays: dict[str, np.ndarray]) -> None:
     """Put ``arrays`` (from :func:`policy_arrays` of an agent of the same configuration) into ``model``'s
     actor; :class:`UserError` where a name, shape or dtype differs."""
-    own = (
-        {name: np.asarray(leaf) for name, leaf in _sbx_leaves(model)}
-        if backend == "sbx"
-        else policy_arrays(model, backend)
-    )
+    own = policy_arrays(model, backend)
     if own.keys() != arrays.keys() or any(
         (own[name].shape, own[name].dtype) != (arrays[name].shape, arrays[name].dtype) for name in own
     ):
