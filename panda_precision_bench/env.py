@@ -8,6 +8,7 @@ observations, ``compute_reward(achieved_goal, desired_goal, info)`` vectorised o
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 import math
 import os
@@ -23,13 +24,15 @@ with contextlib.redirect_stderr(io.StringIO()):
 
 from panda_precision_bench.arm import MAX_HAND_YAW, ArmLayout, PandaArm
 from panda_precision_bench.controllers import DEFAULT_WORKSPACE, EndEffectorController, Workspace
+from panda_precision_bench.fingerprint import RESET_SEEDS, FingerprintInputs, components_of, fingerprint_of
 from panda_precision_bench.precision import (
     PRECISION_PRESETS,
     Precision,
     resolve_thresholds,
     validate_positive,
 )
-from panda_precision_bench.robot import PandaRobot
+from panda_precision_bench.registry import get_spec
+from panda_precision_bench.robot import PandaRobot, model_source_files
 from panda_precision_bench.scene import PHYSICS_TIMESTEP, build_scene
 from panda_precision_bench.tasks.base import Task
 
@@ -39,10 +42,10 @@ __all__ = ["MAX_HAND_YAW", "OBSERVATION_BOUND", "PandaGoalEnv"]
 #: observations are clipped to it so that they always lie in the observation space.
 OBSERVATION_BOUND = 100.0
 #: Version of what a step reads from the simulation state (observations, goals, the next IK target); part of
-#: the dynamics fingerprint. 2: body and site poses and velocities are recomputed after the last substep.
-#: Version 1 read them as ``mj_step`` leaves them, from the start of the last substep (2 ms old): at 1 m/s
-#: the TCP lagged the objects' ``qpos`` by 2 mm, which read as up to 5 mm of slip of a carried cube and
-#: placed each IK target behind the hand.
+#: the dynamics fingerprint. 1: body and site poses and velocities as ``mj_step`` leaves them, from the start
+#: of the last substep; 2: recomputed after the last substep. Poses 2 ms old put the TCP 2 mm behind the
+#: objects' ``qpos`` at 1 m/s, which reads as up to 5 mm of slip of a carried cube and places each IK target
+#: behind the hand.
 STATE_READOUT_VERSION = 2
 _MAX_GOAL_RESAMPLES = 1000
 _INSTABILITY_WARNINGS = [
@@ -210,10 +213,35 @@ class PandaGoalEnv(GoalEnv):
         controller, the env's settings and the task's start and goal sampling, not the thresholds
         (:mod:`panda_precision_bench.fingerprint`). Computed once, on a copy."""
         if self._fingerprint is None:
-            from panda_precision_bench.fingerprint import dynamics_fingerprint
-
-            self._fingerprint = dynamics_fingerprint(self)
+            self._fingerprint = fingerprint_of(components_of(self.fingerprint_inputs()))
         return self._fingerprint
+
+    def fingerprint_inputs(self) -> FingerprintInputs:
+        """What this env's dynamics fingerprint hashes: its model, the robot's source files, the controller's
+        and the env's settings, and the observations of a reset for each of the fingerprint's seeds. The
+        resets run on a copy, so this env is left as it was."""
+        env = copy.deepcopy(self)
+        controller = env.controller
+        settings = {
+            "task": type(env.task).__qualname__,
+            "max_step_size": env.max_step_size,
+            "max_yaw_step": env.max_yaw_step,
+            "n_substeps": env.n_substeps,
+            "block_gripper": env.block_gripper,
+            "ee_yaw_control": env.ee_yaw_control,
+            "reward_type": env.reward_type,
+            "terminate_on_success": env.terminate_on_success,
+            "state_readout_version": STATE_READOUT_VERSION,
+        }
+        return FingerprintInputs(
+            model=env.model,
+            model_files=model_source_files(),
+            control_dt=controller.control_dt,
+            workspace=np.asarray([controller.workspace.low, controller.workspace.high]),
+            controller=controller.parameters(),
+            settings=settings,
+            resets={seed: _copied(env.reset(seed=seed)[0]) for seed in RESET_SEEDS},
+        )
 
     @property
     def precision(self) -> Precision:
@@ -382,10 +410,13 @@ class PandaGoalEnv(GoalEnv):
             self._renderer = None
 
 
+def _copied(observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """An observation whose arrays no later step or reset writes to."""
+    return {key: value.copy() for key, value in observation.items()}
+
+
 def _resolve_task(task: str | type[Task]) -> tuple[type[Task], Precision]:
     if isinstance(task, type) and issubclass(task, Task):
         return task, PRECISION_PRESETS["standard"]
-    from panda_precision_bench.registry import get_spec
-
     spec = get_spec(task)
     return spec.task_class, spec.default_precision

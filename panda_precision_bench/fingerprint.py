@@ -15,6 +15,10 @@ The fingerprint is a SHA-256 (first 16 hex digits) over everything that changes 
   sampling ranges or reset logic without stepping the physics, which could amplify rounding differences
   between machines).
 
+The env gathers these inputs (:meth:`panda_precision_bench.env.PandaGoalEnv.fingerprint_inputs`, a
+:class:`FingerprintInputs`) and this module hashes what it is given (:func:`components_of`): it imports no
+other module of the package, so the env can import it.
+
 Thresholds and the episode length are left out: they are the protocol, which a run records beside the
 fingerprint (the episode length lives in gymnasium's ``TimeLimit`` wrapper, outside the env).
 
@@ -28,25 +32,22 @@ committed bridge table (``fingerprint_bridge.json``, checked by ``benchmarks/fin
 
 from __future__ import annotations
 
-import copy
 import functools
 import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 
-if TYPE_CHECKING:
-    from panda_precision_bench.env import PandaGoalEnv
-
 #: Bump when the fingerprint's recipe changes (never for a change of the dynamics themselves), and bridge
 #: the earlier recipe's fingerprints (``benchmarks/fingerprint_bridge.py``).
 FINGERPRINT_VERSION = 3
-_RESET_SEEDS = range(5)
+#: The seeds whose ``reset`` observations are hashed.
+RESET_SEEDS = range(5)
 #: Bits kept below each float array's largest magnitude: about 12 significant digits at that magnitude.
 _KEPT_BITS = 40
 BRIDGE_FILE = Path(__file__).with_name("fingerprint_bridge.json")
@@ -113,15 +114,44 @@ class Component:
     value: np.ndarray | dict[str, Any]
 
 
-def fingerprint_components(env: PandaGoalEnv) -> list[Component]:
-    """The inputs of ``env``'s fingerprint in hashing order, one per model array, controller or env setting
-    group and reset observation. ``env`` itself is left as it was: the resets run on a copy. Comparing two
-    installs' components (``benchmarks/fingerprint_parts.py``) says which input makes their fingerprints
-    differ."""
-    from panda_precision_bench.env import STATE_READOUT_VERSION
-    from panda_precision_bench.robot import model_source_files
+@dataclass(frozen=True)
+class FingerprintInputs:
+    """Everything a dynamics fingerprint hashes, as the env gathers it
+    (:meth:`panda_precision_bench.env.PandaGoalEnv.fingerprint_inputs`). This module never builds an env: it
+    hashes what it is given.
 
-    env = copy.deepcopy(env)
+    Attributes:
+        model: the compiled MuJoCo model: its numeric arrays and options, but the name and path fields.
+        model_files: the files the robot is compiled from, by their path inside the package; their bytes are
+            hashed, their location is not.
+        control_dt: the controller's period, seconds.
+        workspace: the box the TCP target is clipped to, shape (2, 3): its low and high corners, metres.
+        controller: the controller's parameters besides the model and the workspace (JSON values).
+        settings: the env's parameters (JSON values): task, step sizes, substeps, gripper and yaw settings,
+            reward type, termination, the version of what a step reads from the state.
+        resets: the observation of ``reset(seed=seed)`` for each seed of :data:`RESET_SEEDS`, in that order:
+            ``{seed: {key: array}}``.
+    """
+
+    model: mujoco.MjModel
+    model_files: dict[str, Path]
+    control_dt: float
+    workspace: np.ndarray
+    controller: dict[str, Any]
+    settings: dict[str, Any]
+    resets: dict[int, dict[str, np.ndarray]]
+
+
+class FingerprintSource(Protocol):
+    """What gives its fingerprint's inputs: an unwrapped :class:`~panda_precision_bench.env.PandaGoalEnv`."""
+
+    def fingerprint_inputs(self) -> FingerprintInputs: ...
+
+
+def components_of(inputs: FingerprintInputs) -> list[Component]:
+    """The components of a fingerprint in hashing order, one per model array, controller or env setting group
+    and reset observation. Comparing two installs' components (``benchmarks/fingerprint_parts.py``) says
+    which input makes their fingerprints differ."""
     components = []
 
     def add(label: str, value) -> None:
@@ -132,42 +162,35 @@ def fingerprint_components(env: PandaGoalEnv) -> list[Component]:
         components.append(Component(label, json.dumps(value, sort_keys=True).encode(), value))
 
     add("version", FINGERPRINT_VERSION)
-    for name, array in model_arrays(env.model):
+    for name, array in model_arrays(inputs.model):
         add(name, array)
-    add_json("model_files", file_digests(model_source_files()))
-    controller = env.controller
-    add("control_dt", controller.control_dt)
-    add("workspace", [controller.workspace.low, controller.workspace.high])
-    add_json("controller", controller.parameters())
-    settings = {
-        "task": type(env.task).__qualname__,
-        "max_step_size": env.max_step_size,
-        "max_yaw_step": env.max_yaw_step,
-        "n_substeps": env.n_substeps,
-        "block_gripper": env.block_gripper,
-        "ee_yaw_control": env.ee_yaw_control,
-        "reward_type": env.reward_type,
-        "terminate_on_success": env.terminate_on_success,
-        "state_readout_version": STATE_READOUT_VERSION,
-    }
-    add_json("settings", settings)
-    for seed in _RESET_SEEDS:
-        observation, _ = env.reset(seed=seed)
+    add_json("model_files", file_digests(inputs.model_files))
+    add("control_dt", inputs.control_dt)
+    add("workspace", inputs.workspace)
+    add_json("controller", inputs.controller)
+    add_json("settings", inputs.settings)
+    for seed, observation in inputs.resets.items():
         for key in sorted(observation):
             add(f"reset{seed}.{key}", observation[key])
     return components
 
 
 def fingerprint_of(components: list[Component]) -> str:
-    """The fingerprint (16 hex digits) of components from :func:`fingerprint_components`: SHA-256 over their
-    data, in order."""
+    """The fingerprint (16 hex digits) of components from :func:`components_of`: SHA-256 over their data, in
+    order."""
     digest = hashlib.sha256()
     for component in components:
         digest.update(component.data)
     return digest.hexdigest()[:16]
 
 
-def dynamics_fingerprint(env: PandaGoalEnv) -> str:
+def fingerprint_components(env: FingerprintSource) -> list[Component]:
+    """The components of ``env``'s fingerprint (:func:`components_of` of the inputs ``env`` gives). ``env``
+    itself is left as it was: it runs the resets on a copy."""
+    return components_of(env.fingerprint_inputs())
+
+
+def dynamics_fingerprint(env: FingerprintSource) -> str:
     """The dynamics fingerprint of ``env`` (16 hex digits). ``env`` itself is left as it was."""
     return fingerprint_of(fingerprint_components(env))
 
@@ -176,15 +199,36 @@ def dynamics_fingerprint(env: PandaGoalEnv) -> str:
 _AVX512_TARGETS = ("X86_V4", "AVX512_ICL", "AVX512_SPR", "AVX512_SKX")
 
 
+def numpy_dispatch_targets() -> dict[str, bool]:
+    """NumPy's dispatch targets (the SIMD code paths it is built with beyond its baseline), each with whether
+    this process runs it: the CPU has its features and ``NPY_DISABLE_CPU_FEATURES`` leaves it on.
+
+    The package's one read of NumPy's private CPU tables (``numpy._core._multiarray_umath``, NumPy 2): they
+    say exactly this. Where they are not there, the same tables as NumPy's public ``show_config`` reports them
+    (NumPy 1.26 and newer; ``tests/test_envs.py`` checks that both agree); empty where neither is."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:
+        return _reported_dispatch_targets()
+    return {target: bool(__cpu_features__.get(target, False)) for target in __cpu_dispatch__}
+
+
+def _reported_dispatch_targets() -> dict[str, bool]:
+    """:func:`numpy_dispatch_targets` from ``numpy.show_config``, which drops a list that is empty."""
+    try:
+        simd = np.show_config(mode="dicts").get("SIMD Extensions", {})
+    except TypeError:  # NumPy before 1.26: show_config has no mode and only prints
+        return {}
+    return {**dict.fromkeys(simd.get("not found", []), False), **dict.fromkeys(simd.get("found", []), True)}
+
+
 def avx2_code_settings() -> dict[str, str]:
     """Environment variables under which a new process runs the NumPy and OpenBLAS code an AVX2-only CPU (an
     AMD EPYC, Zen 3) runs: NumPy's AVX-512 dispatch targets that this CPU runs switched off, OpenBLAS on its
     Haswell kernels. Empty where this CPU runs no AVX-512 target, since it runs that code already. For
     checking that the fingerprint does not depend on the CPU (the suite, ``benchmarks/fingerprint_bridge.py``)."""
-    from numpy._core import _multiarray_umath
-
-    features, dispatch = _multiarray_umath.__cpu_features__, _multiarray_umath.__cpu_dispatch__
-    targets = [target for target in _AVX512_TARGETS if target in dispatch and features.get(target, False)]
+    dispatch = numpy_dispatch_targets()
+    targets = [target for target in _AVX512_TARGETS if dispatch.get(target, False)]
     if not targets:
         return {}
     return {"NPY_DISABLE_CPU_FEATURES": " ".join(targets), "OPENBLAS_CORETYPE": "Haswell"}

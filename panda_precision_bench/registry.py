@@ -7,22 +7,12 @@ README table are all generated from it. Each entry also names the task's scripte
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import gymnasium as gym
 
 from panda_precision_bench.arm import ArmLayout
 from panda_precision_bench.precision import PRECISION_PRESETS, Precision
-from panda_precision_bench.scripted.flip import FlipOracle
-from panda_precision_bench.scripted.pick import PickAndPlaceOracle, PickAndPlaceRotateOracle
-from panda_precision_bench.scripted.push import PushOracle
-from panda_precision_bench.scripted.push_and_balance import PushAndBalanceOracle
-from panda_precision_bench.scripted.push_and_rotate import PushAndRotateOracle
-from panda_precision_bench.scripted.reach import ReachOracle
-from panda_precision_bench.scripted.slide import SlideOracle
-from panda_precision_bench.scripted.stack import StackOracle
 from panda_precision_bench.tasks import (
     FlipTask,
     PickAndPlaceRotateTask,
@@ -37,17 +27,20 @@ from panda_precision_bench.tasks import (
 )
 from panda_precision_bench.tasks.objects import OBJECT_STATE_SIZE
 
-if TYPE_CHECKING:
-    from panda_precision_bench.env import PandaGoalEnv
-    from panda_precision_bench.scripted.common import Policy
-
 ENTRY_POINT = "panda_precision_bench.env:PandaGoalEnv"
 
 
 @dataclass(frozen=True)
 class TaskSpec:
     """One registered environment. Dimensions are those of the task's default gripper and yaw settings.
-    ``oracle`` builds the task's scripted policy from an unwrapped env (``None``: the task has none)."""
+    ``oracle`` names the class of the task's scripted policy as ``"module:attribute"`` (``None``: the task has
+    none); :func:`panda_precision_bench.scripted.oracle_class` imports it on first use.
+
+    The oracle is named, as gymnasium names an env's entry point (:data:`ENTRY_POINT`), rather than imported:
+    the oracles read the env, which reads this table, so importing them here would make the three one cycle.
+    Oracles that registered themselves would break the cycle too, but the table would then be complete only
+    once every oracle module had been imported, and what ``ppb envs`` or a test saw would depend on what ran
+    before it; named here, the table stays the one place that says which task has which oracle."""
 
     env_id: str
     task_class: type[Task]
@@ -55,7 +48,7 @@ class TaskSpec:
     n_objects: int
     description: str
     default_precision: Precision = PRECISION_PRESETS["standard"]
-    oracle: Callable[[PandaGoalEnv], Policy] | None = None
+    oracle: str | None = None
 
     @property
     def goal_dim(self) -> int:
@@ -96,7 +89,7 @@ TASKS: dict[str, TaskSpec] = {
             50,
             0,
             "move the TCP to a point above the table (sanity task)",
-            oracle=ReachOracle,
+            oracle="panda_precision_bench.scripted.reach:ReachOracle",
         ),
         TaskSpec(
             "PandaPush-v0",
@@ -104,7 +97,7 @@ TASKS: dict[str, TaskSpec] = {
             50,
             1,
             "push a 4 cm cube to a goal on the table, gripper closed",
-            oracle=PushOracle,
+            oracle="panda_precision_bench.scripted.push:PushOracle",
         ),
         TaskSpec(
             "PandaPickAndPlace-v0",
@@ -112,7 +105,7 @@ TASKS: dict[str, TaskSpec] = {
             50,
             1,
             "grasp a 4 cm cube, bring it to a goal on the table or in the air",
-            oracle=PickAndPlaceOracle,
+            oracle="panda_precision_bench.scripted.pick:PickAndPlaceOracle",
         ),
         TaskSpec(
             "PandaStack-v0",
@@ -120,7 +113,7 @@ TASKS: dict[str, TaskSpec] = {
             100,
             2,
             "stack a green cube on a red one at a spot on the table",
-            oracle=StackOracle,
+            oracle="panda_precision_bench.scripted.stack:StackOracle",
         ),
         TaskSpec(
             "PandaPickAndPlaceRotate-v0",
@@ -128,7 +121,7 @@ TASKS: dict[str, TaskSpec] = {
             50,
             1,
             "pick and place a cube at a goal position and yaw, hand yaw controlled",
-            oracle=PickAndPlaceRotateOracle,
+            oracle="panda_precision_bench.scripted.pick:PickAndPlaceRotateOracle",
         ),
         # 100 steps: the oracle strikes by step 25 and the puck glides for up to 2 s (50 steps); its first
         # success (5 cm) comes at step 60 (median), 67 (90th percentile).
@@ -138,18 +131,18 @@ TASKS: dict[str, TaskSpec] = {
             100,
             1,
             "strike a puck over a slippery table to rest at a goal beyond reach, gripper closed",
-            oracle=SlideOracle,
+            oracle="panda_precision_bench.scripted.slide:SlideOracle",
         ),
         # 250 steps: the pads' flat edge aligns the pushed face with itself, so a push turns the cube only about
         # 3-7 rad per metre; the oracle's first success (5 cm, seeds 0-99) comes at step 42 (median), 114 (90th
-        # percentile), 212 at most; with 150 steps an earlier oracle solved 82%, with 250 92%.
+        # percentile), 212 at most, within the limit with room to spare.
         TaskSpec(
             "PandaPushAndRotate-v0",
             PushAndRotateTask,
             250,
             1,
             "push a 4 cm cube to a goal position and yaw on the table, gripper closed",
-            oracle=PushAndRotateOracle,
+            oracle="panda_precision_bench.scripted.push_and_rotate:PushAndRotateOracle",
         ),
         # 100 steps: the oracle reaches the goal at step 48 (median), 87 (90th percentile), then holds it there.
         TaskSpec(
@@ -158,7 +151,7 @@ TASKS: dict[str, TaskSpec] = {
             100,
             1,
             "push a 4 cm cube up a 45 degree slope to a goal on it and hold it there, gripper closed",
-            oracle=PushAndBalanceOracle,
+            oracle="panda_precision_bench.scripted.push_and_balance:PushAndBalanceOracle",
         ),
         # 300 steps: up to two tips, then PushAndRotate's pushing; the oracle's first success (5 cm, seeds 0-99)
         # comes at step 62 (median), 139 (90th percentile), 202 at most. 250 steps keep 98% at 5 cm but tight
@@ -169,7 +162,7 @@ TASKS: dict[str, TaskSpec] = {
             300,
             1,
             "tip a cube with coloured faces over to a goal face up, position and yaw",
-            oracle=FlipOracle,
+            oracle="panda_precision_bench.scripted.flip:FlipOracle",
         ),
     )
 }

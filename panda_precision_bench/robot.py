@@ -63,13 +63,11 @@ FINGER_PAD_FRICTION = (1.5, 0.02, 0.0002)
 # refsafe allows), instead of MuJoCo's default 20 ms: with 20 ms a closing finger sinks up to 1 cm into a
 # cube and a cube carried at full speed creeps out of the grasp (friction is velocity-level, so creep scales
 # with the time constant). Grasping tasks set it on explicit pad-object contact pairs; pushing keeps the
-# default, with which the push oracle was tuned (stiff pads kick a pushed cube away: 95% -> 61% at 2 cm).
+# default: stiff pads kick a pushed cube away (the push oracle solves 61% at 2 cm with them, 95% without).
 FINGER_GRASP_SOLREF = (0.004, 1.0)
 # Their friction, in MuJoCo's direct form (-stiffness, -damping; friction only uses the damping): 800 /s,
-# 1.6 times what the 4 ms time constant gives, corrects slip faster and cut the apparent creep of a cube carried
-# at full speed for 2 s from 6.9 to 4.5 mm (read with the TCP 2 ms late, before ``env.STATE_READOUT_VERSION``
-# 2; read on time it is 1.9 mm at most). The correction per 2 ms step stays below 2 (1.7), where it would
-# start to oscillate.
+# 1.6 times what the 4 ms time constant gives, corrects slip faster: a cube carried at full speed for 2 s
+# creeps 1.9 mm at most. The correction per 2 ms step stays below 2 (1.7), where it would start to oscillate.
 FINGER_GRASP_SOLREFFRICTION = (-1.0, -800.0)
 # The mimic equality resolves in 4 ms too: with the default 20 ms the grip force alone holds the fingers
 # 2 cm out of symmetry, so that a grasped cube sits 1 cm off the TCP.

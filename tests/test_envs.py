@@ -369,6 +369,23 @@ def test_fingerprint_components_say_which_input_changed():
     assert hashlib.sha256(b"".join(c.data for c in after)).hexdigest()[:16] == env.dynamics_fingerprint
 
 
+def test_the_fingerprint_hashes_the_inputs_it_is_given():
+    # the env gathers what is hashed; the fingerprint module only hashes it, so a caller may hash inputs of
+    # its own making: a change of one of them shows in that component alone
+    import dataclasses
+
+    from panda_precision_bench.fingerprint import components_of, fingerprint_components, fingerprint_of
+
+    env = gym.make("PandaPush-v0").unwrapped
+    inputs = env.fingerprint_inputs()
+    assert list(inputs.resets) == [0, 1, 2, 3, 4]
+    assert fingerprint_of(components_of(inputs)) == env.dynamics_fingerprint
+    assert [c.data for c in components_of(inputs)] == [c.data for c in fingerprint_components(env)]
+    changed = dataclasses.replace(inputs, settings={**inputs.settings, "n_substeps": 10})
+    before, after = components_of(inputs), components_of(changed)
+    assert [a.label for a, b in zip(before, after, strict=True) if a.data != b.data] == ["settings"]
+
+
 def test_fingerprint_does_not_depend_on_where_the_model_files_lie_but_on_what_they_hold(tmp_path: Path):
     # MuJoCo keeps the mesh files' paths in the model, so the path buffer's size and the addresses into it
     # depend on the install location's length: the fingerprint leaves them out and hashes the files instead
@@ -436,6 +453,24 @@ def test_fingerprint_does_not_depend_on_the_cpus_numpy_and_openblas_code():
     arctan_digest, fingerprints = result.stdout.splitlines()
     assert arctan_digest != hashlib.sha256(np.arctan2(*angles).tobytes()).hexdigest()
     assert fingerprints.split() == [gym.make(e).unwrapped.dynamics_fingerprint for e in env_ids]
+
+
+def test_numpy_dispatch_targets_read_privately_agree_with_numpys_public_report(monkeypatch):
+    # avx2_code_settings reads NumPy's private CPU tables through numpy_dispatch_targets alone; where they are
+    # gone it reads show_config's report of the same tables. On the NumPy installed both must agree, so the
+    # fallback is known to work before a NumPy release takes the private tables away
+    from panda_precision_bench import fingerprint
+
+    private = fingerprint.numpy_dispatch_targets()
+    reported = fingerprint._reported_dispatch_targets()
+    if np.lib.NumpyVersion(np.__version__) >= "2.0.0":
+        assert private, "numpy._core._multiarray_umath no longer has __cpu_dispatch__: the fallback is in use"
+    assert private == reported
+    monkeypatch.setitem(sys.modules, "numpy._core._multiarray_umath", None)  # `import` raises ImportError
+    assert fingerprint.numpy_dispatch_targets() == reported
+    settings = fingerprint.avx2_code_settings()
+    assert set(settings) <= {"NPY_DISABLE_CPU_FEATURES", "OPENBLAS_CORETYPE"}
+    assert all(private[target] for target in settings.get("NPY_DISABLE_CPU_FEATURES", "").split())
 
 
 def test_computing_the_fingerprint_leaves_the_env_as_it_was():

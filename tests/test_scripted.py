@@ -1,12 +1,16 @@
 """The scripted oracles: one for every registered task, reset per episode, and the foundation tasks' solve
 them at tight precision."""
 
+import dataclasses
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 from panda_precision_bench.registry import get_spec
-from panda_precision_bench.scripted import run_episode, scripted_policy
+from panda_precision_bench.scripted import oracle_class, run_episode, scripted_policy
 
 
 def _success_rate(env_id: str, seeds: range, **kwargs) -> float:
@@ -36,11 +40,31 @@ def test_oracle_for_unknown_task_is_a_clear_error():
         scripted_policy(env)
 
 
+def test_the_registry_names_the_oracles_and_imports_none_of_them():
+    # the oracles read the env, which reads the registry: the registry names each oracle and its module is
+    # imported when the oracle is first asked for
+    script = (
+        "import sys, gymnasium, panda_precision_bench\n"
+        "gymnasium.make('PandaPush-v0').reset(seed=0)\n"
+        "print(*sorted(m for m in sys.modules if m.startswith('panda_precision_bench.scripted')))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == ""
+    spec = get_spec("PandaPush-v0")
+    for oracle, error in (
+        (None, ValueError),
+        ("panda_precision_bench.scripted.push:NoSuchOracle", TypeError),
+        ("panda_precision_bench.scripted.push:closed_pads_action", TypeError),  # a function, no Oracle
+    ):
+        with pytest.raises(error, match="PandaPush-v0"):
+            oracle_class(dataclasses.replace(spec, oracle=oracle))
+
+
 def test_every_registered_task_has_an_oracle_whose_actions_fit(env_id):
     spec = get_spec(env_id)
     env = gym.make(env_id)
     policy = scripted_policy(env)
-    assert type(policy) is spec.oracle
+    assert type(policy) is oracle_class(spec)
     observation, _ = env.reset(seed=0)
     policy.reset()
     for _ in range(5):

@@ -4,7 +4,8 @@ precisely.
 An oracle reads the unwrapped env's arm, robot and task through their public attributes (it may see
 everything) and returns an action; :meth:`~panda_precision_bench.scripted.common.Policy.reset` starts an
 episode. Each task's oracle is named by its registry entry
-(:attr:`panda_precision_bench.registry.TaskSpec.oracle`); ``scripted_policy(env)`` builds it.
+(:attr:`panda_precision_bench.registry.TaskSpec.oracle`); :func:`oracle_class` imports it, ``scripted_policy(env)``
+builds it.
 
 Modules: one per oracle (``reach``, ``push``, ``pick`` (PickAndPlace and PickAndPlaceRotate, and the grasping
 skills), ``stack``, ``slide``, ``push_and_rotate``, ``push_and_balance``, ``flip``), ``pusher_skills`` (what the
@@ -13,23 +14,34 @@ pushing oracles share) and ``common`` (the policy interface).
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 
+from panda_precision_bench.registry import TaskSpec, spec_of_task
 from panda_precision_bench.scripted.common import Oracle, Policy
 
-__all__ = ["Oracle", "Policy", "run_episode", "scripted_policy"]
+__all__ = ["Oracle", "Policy", "oracle_class", "run_episode", "scripted_policy"]
+
+
+def oracle_class(spec: TaskSpec) -> type[Oracle]:
+    """The oracle class that ``spec.oracle`` names (``"module:attribute"``), its module imported on first use;
+    an error where the task has none or the name leads to no oracle."""
+    if spec.oracle is None:
+        raise ValueError(f"no scripted policy for {spec.env_id}")
+    module, _, attribute = spec.oracle.partition(":")
+    found = getattr(importlib.import_module(module), attribute, None)
+    if not (isinstance(found, type) and issubclass(found, Oracle)):
+        raise TypeError(f"{spec.env_id}: the oracle {spec.oracle!r} names no Oracle subclass")
+    return found
 
 
 def scripted_policy(env) -> Policy:
     """The oracle of ``env``'s task (``env`` may be wrapped), built on the unwrapped env."""
-    # The registry imports the oracle modules, so it is imported here, not at the top of this package.
-    from panda_precision_bench.registry import spec_of_task
-
     base = env.unwrapped
     spec = spec_of_task(type(base.task))
     if spec is None or spec.oracle is None:
         raise ValueError(f"no scripted policy for {type(base.task).__name__}")
-    return spec.oracle(base)
+    return oracle_class(spec)(base)
 
 
 def run_episode(

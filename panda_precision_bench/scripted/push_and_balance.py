@@ -41,14 +41,15 @@ class PushAndBalanceOracle(Oracle):
     #: Gap between pads and cube from which a push starts.
     standoff = 0.006
     #: Push per step on the table and up the slope (m), and the share of the remaining distance per step.
-    #: push_step: with the new hand, which covers each commanded step, 0.008 gave 83/69 | 75/65 | 68/64 | 62/62
-    #: over 100 episodes (5 cm | 2 cm | 1 cm | 5 mm, any/final %) where 0.015 gave 79/69 | 74/66 | 69/63 | 61/57
-    #: and 0.009 gave 78/59 | 69/58 | 62/57 | 56/53; 0.006 is too slow (58/40 at 5 cm over 50).
+    #: push_step: with the hand covering each commanded step, 0.008 gives 83/69 | 75/65 | 68/64 | 62/62
+    #: over 100 episodes (5 cm | 2 cm | 1 cm | 5 mm, any/final %) where 0.015 gives 79/69 | 74/66 | 69/63 | 61/57
+    #: and 0.009 78/59 | 69/58 | 62/57 | 56/53; 0.006 is too slow (58/40 at 5 cm over 50).
     push_step = 0.008
     climb_step = 0.012
     gain = 0.7
     #: Within this distance (m) of the goal up the slope the hand holds, sinking this much (m) per step.
-    #: 5 mm rather than 3 mm: 62/62 against 62/59 final at 5 mm over 100 episodes (with push_step 0.008).
+    #: 5 mm, not 3: at a 5 mm threshold every episode that reaches the goal (62 of 100) still holds it at the
+    #: last step, where holding from 3 mm keeps 59 of them (push_step 0.008).
     hold_distance = 0.005
     hold_sink = 0.0005
     #: Where the cube lines up with the goal before going up: this far (m) short of touching the slope, to

@@ -126,19 +126,18 @@ class PosePusher:
     #: wholly to one side of it.
     max_offset = 0.015
     flush_offset = 0.004
-    #: Stroke lengths (m), and the push per step (m): with the faster hand, over 50 seeds at 5 cm and 150
-    #: steps, 8, 12, 18, 24 and 30 mm per step solved 76%, 64-74%, 74-84%, 74-80% and 80-82%; a longer
-    #: stroke (0.15) or offset (0.02) solved 80% and 71% over 100 seeds against 82%.
+    #: Stroke lengths (m), and the push per step (m): with the hand covering each commanded step, over 50 seeds
+    #: at 5 cm and 150 steps, 8, 12, 18, 24 and 30 mm per step solve 76%, 64-74%, 74-84%, 74-80% and 80-82%;
+    #: a longer stroke (0.15) or offset (0.02) solves 80% and 71% over 100 seeds against 82%.
     max_stroke = 0.1
     min_stroke = 0.004
     push_step = 0.018
     #: Share of the env's distance and rotation thresholds within which the pusher stops.
     hold_fraction = 0.5
-    #: TCP travel (m) per step at a full action at low speed: a held action of 0.1 moved it 4.8 mm per
-    #: step, 0.24 moved it 11.3 mm, stopping within 0.3 mm, with the TCP read 2 ms late; read on time
-    #: (``env.STATE_READOUT_VERSION`` 2) 5.1 and 12.2 mm. Over seeds 0-99 at 5 cm / 0.3 rad, 0.048, 0.0495 and
-    #: 0.051 solved Flip 88, 85 and 92% and PushAndRotate 93, 88 and 89%: no trend beyond the episodes'
-    #: noise, so the value the oracles were tuned with stays.
+    #: TCP travel (m) per step at a full action at low speed: a held action of 0.1 moves it 5.1 mm per step,
+    #: 0.24 moves it 12.2 mm. Over seeds 0-99 at 5 cm / 0.3 rad, 0.048, 0.0495 and 0.051 solve Flip 88, 85
+    #: and 92% and PushAndRotate 93, 88 and 89%: no trend beyond the episodes' noise, and the oracles' other
+    #: settings are tuned with 0.048.
     hand_step = 0.048
     #: A stroke ends once the TCP is this close (m) to its end, or after its planned steps and this many more
     #: (a blocked hand does not go on pushing).
