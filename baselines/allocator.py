@@ -1,19 +1,15 @@
 """The C heap of a training process: freed memory stays mapped for the next gradient step.
 
-XLA's CPU runtime (the sbx backend) allocates the temporaries of each jitted gradient step in large buffers
-above the largest threshold (32 MB) below which glibc's ``malloc`` keeps freed memory for reuse (raising the
-threshold to those 32 MB did not help, measured), and glibc maps them fresh with ``mmap`` at every step and
-unmaps them on free, so the kernel faults every page in again. Measured in a running PandaPush-v0
-``push_cpu`` sbx training on one thread: 13,000 page faults per gradient step, about one ``mmap`` and one
-``munmap`` each, and a quarter of the process's CPU time in the kernel (``perf record -e page-faults``:
-inside XLA's compiled code).
+XLA's CPU runtime (the sbx backend) allocates the temporaries of each jitted gradient step in buffers above
+the largest threshold (32 MB) below which glibc's ``malloc`` keeps freed memory for reuse, and glibc maps
+them fresh with ``mmap`` at every step and unmaps them on free, so that the kernel faults every page in again
+at every gradient step and a large share of a training's CPU time goes to the kernel.
 
 :func:`reuse_freed_memory` sets ``mallopt(M_MMAP_MAX, 0)`` (every allocation from the heap) and the largest
-``M_TRIM_THRESHOLD`` (freed memory is not handed back to the kernel), so the buffer's pages stay mapped from
-one step to the next. Measured side by side (``benchmarks/train_throughput.py --malloc reuse,default``, quiet
-machine, one thread): ``push_cpu`` sbx 30.0 against 20.5 env steps/s, sb3 14.3 against 11.9; ``small`` and
-``paper`` unchanged. In two runs of the same benchmark under ``perf stat``: page faults 0.25M against 3.5M,
-peak resident memory 1.11 against 0.98 GB. The trained parameters are the same to the bit. ``ppb train`` calls it
+``M_TRIM_THRESHOLD`` (freed memory is not handed back to the kernel), so the buffers' pages stay mapped from
+one step to the next, at the cost of a somewhat larger resident memory. It changes no result: the trained
+parameters are the same to the bit. ``benchmarks/train_throughput.py --malloc reuse,default`` compares the
+two settings (measurements: ``docs/speed_history.md``, Training). ``ppb train`` calls it
 unless ``--malloc default``; other launchers (rl-zoo3) get the same from the environment,
 ``MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=2147483647``.
 """

@@ -1,9 +1,9 @@
 """Mixed precision for training: bfloat16 matrix products, float32 weights, activations and losses.
 
-CPUs with AMX (and GPUs) multiply bfloat16 matrices several times faster than float32 ones (here a
-2048 x 512 x 512 product, one thread: torch 56 GFLOP/s in float32, 313 under its bfloat16 autocast; jax
-85 GFLOP/s in float32, 83 with bfloat16 operands multiplied into bfloat16 (XLA upcasts them), 506 with
-bfloat16 operands and a float32 result, ``lax.dot_general(..., preferred_element_type=float32)``). With
+CPUs with bfloat16 units (AMX) and GPUs multiply bfloat16 matrices several times faster than float32 ones;
+in jax only with bfloat16 operands and a float32 result (``lax.dot_general(..., preferred_element_type=
+float32)``), since XLA upcasts a bfloat16 x bfloat16 -> bfloat16 product (measurements:
+``docs/speed_history.md``, Training). With
 ``matmul_dtype="bfloat16"`` only the gradient steps (``train()``) multiply in bfloat16, and only the
 operands of the matrix products are rounded: activations, the quantile Huber losses, the gradients'
 accumulation and the Adam updates stay in float32, the weights are float32 throughout and saved as such,
@@ -18,9 +18,8 @@ and acting and evaluation (``predict``) run the float32 networks.
   as ``bfloat16_matmul(x, kernel) + bias``; after the step the float32 ``apply_fn`` is put back.
   :func:`bfloat16_matmul` is a ``jax.custom_vjp`` whose backward products (``g W^T`` and ``x^T g``) are
   bfloat16-operand, float32-result products too: left to autodiff, XLA would run the weight gradient, a
-  product over the batch dimension, in float32 (below). Measured (PandaPush-v0, ``paper`` preset, one
-  thread, loaded machine): a gradient step takes 0.50 s in float32, 0.36 s with bfloat16 forward products
-  only, 0.20 s with this custom vjp. The wrapper compares equal for equal ``apply_fn``s, so the jitted
+  product over the batch dimension, in float32 (below), which would leave most of the gain unused. The
+  wrapper compares equal for equal ``apply_fn``s, so the jitted
   update compiles once for bfloat16 (sbx compiles it once more after the first step, in either dtype); a
   ``param_resets`` rebuild of the states within ``train()`` is wrapped again. Where a product is too small
   for YNNPACK (``g W^T`` with 3 action outputs), XLA runs it in float32 from the rounded operands.
@@ -28,13 +27,13 @@ and acting and evaluation (``predict``) run the float32 networks.
 XLA's CPU compiler (jax 0.10) sends a bfloat16 x bfloat16 -> float32 ``dot`` to its fast library (YNNPACK)
 only when both operands are row-major and contracted in the standard way (or the right one on its last
 dimension); otherwise it upcasts the operands to float32 before layout assignment, whatever their dtype
-(measured: ``x^T g`` written as a ``dot_general`` over dimension 0, or over a ``transpose``, runs at float32
-speed, 60-90 GFLOP/s). :func:`_materialized_transpose` writes the transpose so that XLA copies it into a
-row-major array first (a 2048 x 512 bfloat16 copy: about 1 ms, the product then 1.7 ms, against 9-12 ms in
-float32). The weight gradient is always ``x^T g``, never ``(g^T x)^T``: XLA folds such an outer transpose
-into the product after its upcasting decision, into a bfloat16 product that nothing on the CPU runs
-(``UNIMPLEMENTED: Unsupported element type for DotThunk::Execute: BF16 x BF16 = F32``). Other jaxlibs, CPUs
-without bfloat16 units and GPUs were not measured.
+(``x^T g`` written as a ``dot_general`` over dimension 0, or over a ``transpose``, runs at float32 speed).
+:func:`_materialized_transpose` writes the transpose so that XLA copies it into a row-major array first; the
+copy costs far less than the float32 product it avoids. The weight gradient is always ``x^T g``, never
+``(g^T x)^T``: XLA folds such an outer transpose into the product after its upcasting decision, into a
+bfloat16 product that nothing on the CPU runs (``UNIMPLEMENTED: Unsupported element type for
+DotThunk::Execute: BF16 x BF16 = F32``). These layout rules are XLA's CPU compiler's of jax 0.10; other
+jaxlibs and GPUs may route products otherwise.
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@
 sb3's TQC builds its actor and critics from ``torch.nn.Linear`` layers, which PyTorch initialises with
 U(-b, b), b = 1 / sqrt(fan_in), for weights and biases alike. sbx builds the same networks from flax's
 ``nn.Dense``: LeCun-normal kernels (standard deviation 1 / sqrt(fan_in)) and zero biases. With flax's
-initialisation sbx learned 5 mm Reach more slowly than sb3 (``future`` never reached 0.9 in 20k steps on 3
-seeds, sb3 at 14-16k), with PyTorch's like sb3 (baselines/README.md, Backends). ``network_init="torch"``
+initialisation sbx learns more slowly than sb3, with PyTorch's like sb3 (the measured comparison:
+``docs/results_history.md``). ``network_init="torch"``
 redraws every dense layer of a newly built sbx TQC that way, so both backends start from one distribution;
 ``"flax"`` keeps sbx's own. A loaded model keeps its saved weights: the setting acts on new runs only.
 """

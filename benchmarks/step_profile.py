@@ -8,8 +8,8 @@ So both measurements step ``gymnasium.make(ID)`` with seeded random actions, res
   solve inside it, the instability check, the observation, reward and info) and ``reset`` are wrapped with
   timers, and each part's time per step is printed; what they leave of the step is the physics (20
   ``mj_step``), the state readout after it and gymnasium's wrappers. The timers read ``perf_counter_ns``
-  (wall time, no system call: pin the process to a quiet core); a CPU-time clock is a system call, and its
-  14 calls a step slowed the step by about 30% here, most of it charged to the parts.
+  (wall time, no system call: pin the process to a quiet core); a CPU-time clock is a system call, whose
+  calls around every part would slow the step by tens of microseconds, most of it charged to the parts.
 * **Marginal cost by replay** (``--rounds``): the step's time with one part replaced by a replay of what it
   returned in a recorded run of the same seed, against the whole step. Actions are drawn before the run, so
   a replayed part leaves the trajectory unchanged (checked: the final state is the same to the bit); what a
@@ -18,15 +18,20 @@ So both measurements step ``gymnasium.make(ID)`` with seeded random actions, res
   savings of single parts need not add up to that of all of them together: a part that runs first after the
   physics pays for bringing code back into the caches, which its absence passes on to the next.
 
-    OMP_NUM_THREADS=1 taskset -c 1 python benchmarks/step_profile.py --env PandaPush-v0 --steps 5000
+    OMP_NUM_THREADS=1 taskset -c 1 python benchmarks/step_profile.py --env PandaPush-v0 --steps 5000 \
+        --page docs/step_profile.md
+
+``--page`` also writes the tables into the page and its record (``benchmarks/pages.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -35,6 +40,10 @@ from tqdm import tqdm
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
 from panda_precision_bench.registry import TASKS
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pages import add_page_arguments, load_record, new_record, page_head, publish  # noqa: E402
+from pages import markdown_table as table_of  # noqa: E402
 
 #: The parts of a step that are timed and replayed: (the name printed, the object's name on the env's
 #: ``unwrapped``, ``""`` for the env itself, the method).
@@ -49,6 +58,10 @@ PARTS = (
 #: The parts a replay can stand in for: each returns a value and changes no simulation state (the arm's
 #: ``apply`` writes servo commands, so its IK solve is replayed instead).
 REPLAYED = ("action check", "  of which the IK solve", "instability check", "observation", "reward and info")
+#: The row of the replay of every part of :data:`REPLAYED` at once.
+ALL_REPLAYED = "all replayable parts together"
+#: The rows of the page's table, in order: the parts, then what the timers leave of the step, then the step.
+ROWS = (*(name for name, _, _ in PARTS), ALL_REPLAYED, "reset (per step)", "physics, readout, wrappers", "step")
 
 
 def _owner(base: Any, attribute: str) -> Any:
@@ -176,7 +189,7 @@ def marginal_costs(env_id: str, steps: int, seed: int, rounds: int) -> dict[str,
 
         return patch
 
-    variants = {"step": (), **{name: (name,) for name in REPLAYED}, "all of these": REPLAYED}
+    variants = {"step": (), **{name: (name,) for name in REPLAYED}, ALL_REPLAYED: REPLAYED}
     times: dict[str, list[float]] = {variant: [] for variant in variants}
     for _ in range(rounds):
         for variant, names in variants.items():
@@ -187,22 +200,58 @@ def marginal_costs(env_id: str, steps: int, seed: int, rounds: int) -> dict[str,
                 )
             times[variant].append(seconds / steps * 1e6)
     whole = statistics.median(times["step"])
-    result = {
-        variant.strip().removeprefix("of which the "): whole - statistics.median(times[variant])
-        for variant in variants
-        if variant != "step"
-    }
+    result = {variant: whole - statistics.median(times[variant]) for variant in variants if variant != "step"}
     result["step"] = whole
     return result
 
 
-def _print_table(title: str, columns: dict[str, dict[str, float]]) -> None:
-    env_ids = list(columns)
-    print(f"\n{title}\n")
-    print("| part | " + " | ".join(env_ids) + " |")
-    print("|---|" + "---|" * len(env_ids))
-    for part in next(iter(columns.values())):
-        print(f"| {part.strip()} | " + " | ".join(f"{columns[env_id][part]:.1f}" for env_id in env_ids) + " |")
+def markdown_table(profile: dict[str, float], savings: dict[str, float] | None) -> str:
+    """One env's table: each row of :data:`ROWS` with its timed microseconds and, where measured, its
+    marginal cost by replay (``-`` where a measurement does not give the row)."""
+    header = ["part", "timed (us)"] + (["marginal cost by replay (us)"] if savings is not None else [])
+    rows = []
+    for name in ROWS:
+        row = [name.strip(), f"{profile[name]:.1f}" if name in profile else "-"]
+        if savings is not None:
+            row.append(f"{savings[name]:.1f}" if name in savings else "-")
+        rows.append(row)
+    return table_of(header, rows)
+
+
+PAGE_TITLE = "Where a step's time goes"
+
+PAGE_PROSE = """
+`benchmarks/step_profile.py` steps an env with seeded random actions, resets included, and measures each
+part of its step two ways, because a part inside a step, right after 20 physics substeps with its code and
+data cold, costs several times what it costs in a loop of its own:
+
+- **timed**: timers around each part (wall time through `perf_counter_ns`); what they leave of the step is
+  the physics (20 `mj_step`), the state readout after it and gymnasium's wrappers. The timers themselves add
+  to the step, most of it charged to the parts;
+- **marginal cost by replay**: the time a step saves when the part is replaced by a replay of what it
+  returned in a recorded run of the same seed, median over interleaved rounds, per CPU-second. The
+  trajectory stays the same to the bit (the script checks it), and no timer runs inside the step. The
+  savings of single parts need not add up to that of all together: the part that runs first after the
+  physics pays for bringing code back into the caches.
+
+"Action to servo commands" is the arm's mapping of an action to servo setpoints, the IK solve inside it
+(mink's `Configuration.update`, its frame task's error and Jacobian, the QP objective and daqp's solve). The
+physics limit of the same trajectories, the bare `mj_step` replay, is on the [speed page](speed.md); the
+rest of a step is this glue, which the env computes in Python floats where NumPy's per-call cost would
+dominate. Earlier profiles: [speed_history.md](speed_history.md).
+"""
+
+
+def render_page(record: dict[str, Any], page: Path) -> str:
+    """The whole step-profile page of ``record``: head, machine line and one table per env."""
+    settings, results = record["settings"], record["results"]
+    text = page_head(record, PAGE_TITLE, PAGE_PROSE, page)
+    replay = f"; replay: median of {settings['rounds']} rounds" if settings.get("rounds") else ""
+    for env_id, result in results.items():
+        text += f"\n## {env_id}\n\n{settings['steps']} steps of seeded random actions (seed {settings['seed']})"
+        text += f"{replay}.\n\n"
+        text += markdown_table(result["timed"], result.get("replay")) + "\n"
+    return text
 
 
 def main() -> None:
@@ -211,24 +260,29 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5000, help="env steps per env and measurement")
     parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds of the replay; 0 skips it")
     parser.add_argument("--seed", type=int, default=0)
+    add_page_arguments(parser, "docs/step_profile.md")
     args = parser.parse_args()
+    if args.from_record:
+        if args.page is None:
+            parser.error("--from-record needs --page")
+        publish(args.page, load_record(args.page), render_page)
+        return
     if args.steps < 1:
         parser.error(f"--steps must be at least 1, got {args.steps}")
     if args.rounds < 0:
         parser.error(f"--rounds must be at least 0, got {args.rounds}")
     env_ids = args.env or ["PandaPush-v0"]
-    profiles, savings = {}, {}
+    results: dict[str, dict[str, dict[str, float]]] = {}
     for env_id in tqdm(env_ids, unit="env"):
-        profiles[env_id] = profile_step(env_id, args.steps, args.seed)
+        results[env_id] = {"timed": profile_step(env_id, args.steps, args.seed)}
         if args.rounds:
-            savings[env_id] = marginal_costs(env_id, args.steps, args.seed, args.rounds)
-    _print_table(f"Timed parts: us per step (wall time), {args.steps} steps of seeded random actions", profiles)
-    if savings:
-        _print_table(
-            f"Marginal cost by replay: us per step saved by replaying the part (CPU time, median of {args.rounds}"
-            " rounds); the last row is the whole step",
-            savings,
-        )
+            results[env_id]["replay"] = marginal_costs(env_id, args.steps, args.seed, args.rounds)
+    for env_id, result in results.items():
+        print(f"\n{env_id}: us per step, {args.steps} steps of seeded random actions\n")
+        print(markdown_table(result["timed"], result.get("replay")))
+    if args.page is not None:
+        settings = {"steps": args.steps, "rounds": args.rounds, "seed": args.seed}
+        publish(args.page, new_record("benchmarks/step_profile.py", sys.argv[1:], settings, results), render_page)
 
 
 if __name__ == "__main__":

@@ -10,8 +10,8 @@
    (:mod:`baselines.allocator`; a list compares settings side by side). Beside each rate: the FLOPs of one
    gradient step (:func:`gradient_step_flops`) and the share of the compute limit reached, the limit being the
    measured float32 matrix-product peak of the same threads divided by those FLOPs.
-2. Sampling: fill one HER buffer with random-policy transitions of ``--env``, share its storage with a buffer
-   of each strategy of ``--strategies``, and time ``buffer.sample(batch)`` and goal selection alone
+2. Sampling: fill a HER buffer of each strategy of ``--strategies`` with the same random-policy transitions
+   of ``--env`` (through the buffers' ``add``), and time ``buffer.sample(batch)`` and goal selection alone
    (``_sample_goals``) in interleaved blocks; report medians and the ratios to the first strategy (``future``).
    Goals: ``next_future`` within 1.05x, EBP within 1.2x, CHER within 3x.
 
@@ -34,18 +34,52 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import jax
 import numpy as np
 import torch as th
-from sb3_contrib import TQC
+from stable_baselines3.common.vec_env import VecEnv
 
 from baselines.allocator import MALLOC_CHOICES, apply_malloc
 from baselines.envs import make_goal_vec_env, task_spec
 from baselines.mixed_precision import use_matmul_dtype
+from baselines.network_init import use_network_init
 from baselines.presets import get_preset
+from baselines.run_settings import DEFAULT_NETWORK_INIT
+from baselines.rundir import RunConfig
 from baselines.strategies import get_strategy
-from baselines.training import algorithm_class, limit_jax_threads
+from baselines.training import build_model, limit_jax_threads
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pages import add_page_arguments, load_record, new_record, page_head, publish  # noqa: E402
+from pages import markdown_table as table_of  # noqa: E402
+
+
+def run_config(
+    env_id: str, preset_name: str, backend: str, matmul_dtype: str, strategy: str = "next_future", seed: int = 0
+) -> RunConfig:
+    """The run configuration of a one-env training of ``env_id`` at the task's default thresholds, as a run's
+    ``config.json`` would record it (the budget and evaluation schedule do not enter the model)."""
+    spec = task_spec(env_id)
+    return RunConfig.from_json(
+        {
+            "env_id": env_id,
+            "strategy": strategy,
+            "preset": preset_name,
+            "distance_threshold": spec.distance_threshold,
+            "rotation_threshold": spec.rotation_threshold,
+            "seed": seed,
+            "timesteps": 1,
+            "eval_freq": 1,
+            "eval_episodes": 1,
+            "n_envs": 1,
+            "plugins": [],
+            "backend": backend,
+            "matmul_dtype": matmul_dtype,
+            "network_init": DEFAULT_NETWORK_INIT,
+        }
+    )
 
 
 def training_throughput(
@@ -58,12 +92,13 @@ def training_throughput(
     matmul_dtype: str = "float32",
 ) -> dict[str, float]:
     """Env steps per second of ``backend`` (with ``matmul_dtype`` matrix products) while training (after
-    ``learning_starts``) and while only collecting."""
+    ``learning_starts``) and while only collecting. The agent is built as ``ppb train`` builds it
+    (:func:`baselines.training.build_model`, then the default network initialisation and the matmul dtype)."""
+    config = run_config(env_id, preset_name, backend, matmul_dtype)
     preset = get_preset(preset_name)
-    spec = task_spec(env_id)
-    env = make_goal_vec_env(env_id, 1, spec.distance_threshold, spec.rotation_threshold)
-    kwargs = preset.tqc_kwargs(get_strategy("next_future"), backend)
-    model = algorithm_class(backend)("MultiInputPolicy", env, seed=0, device=device, **kwargs)
+    env = make_goal_vec_env(env_id, 1, config.distance_threshold, config.rotation_threshold)
+    model = build_model(config, env, device, None, backend)
+    use_network_init(model, DEFAULT_NETWORK_INIT, backend, config.seed)
     use_matmul_dtype(model, matmul_dtype, backend)
     start = time.perf_counter()
     model.learn(preset.learning_starts)
@@ -127,46 +162,41 @@ def _interleaved_medians(calls: dict[tuple[str, str], Callable[[], object]], blo
     return {key: statistics.median(values) for key, values in times.items()}
 
 
-#: What a filled HER buffer stores; copied from one buffer into the others so that all sample the same data.
-STORAGE = (
-    "observations",
-    "next_observations",
-    "actions",
-    "rewards",
-    "dones",
-    "timeouts",
-    "ep_start",
-    "ep_length",
-    "_current_ep_start",
-    "pos",
-    "full",
-)
+Transition = tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, list[dict]]
+
+
+def random_transitions(env: VecEnv, steps: int, seed: int = 0) -> list[Transition]:
+    """``steps`` transitions of a random policy on the one-env ``env``, as an off-policy algorithm hands them
+    to its buffer's ``add``: at an episode's end the next observation is the terminal one that the vectorised
+    env reports in ``infos``, not the next episode's first."""
+    env.seed(seed)
+    env.action_space.seed(seed)
+    observation = env.reset()
+    transitions = []
+    for _ in range(steps):
+        action = np.array([env.action_space.sample()])
+        new_observation, reward, done, infos = env.step(action)
+        next_observation = {key: value.copy() for key, value in new_observation.items()}
+        for index in np.flatnonzero(done):
+            for key, value in infos[index]["terminal_observation"].items():
+                next_observation[key][index] = value
+        transitions.append((observation, next_observation, action, reward, done, infos))
+        observation = new_observation
+    return transitions
 
 
 def sampling_cost(
     env_id: str, fill_steps: int, batch_sizes: list[int], blocks: int, block: int, names: list[str]
 ) -> list[dict]:
-    """Median seconds per ``sample(batch)`` and per ``_sample_goals`` for each strategy of ``names`` (the
-    first is the reference of the ratios) on the same stored transitions, measured in alternating blocks.
-    Each buffer's per-episode bookkeeping (``_episode_stored``) is replayed over the copied episodes."""
+    """Median seconds per ``sample(batch)`` and per goal selection (``_sample_goals``, plug-in point (b)) for
+    each strategy of ``names`` (the first is the reference of the ratios), every buffer filled through its
+    public ``add`` with the same random-policy transitions, measured in alternating blocks."""
     spec = task_spec(env_id)
     env = make_goal_vec_env(env_id, 1, spec.distance_threshold, spec.rotation_threshold)
-    strategies = {name: get_strategy(name) for name in names}
-    filler = TQC(
-        "MultiInputPolicy",
-        env,
-        buffer_size=fill_steps,
-        learning_starts=10**9,
-        replay_buffer_class=get_strategy("future").buffer_class,
-        replay_buffer_kwargs=get_strategy("future").replay_buffer_kwargs(4),
-        policy_kwargs={"net_arch": [16]},
-        seed=0,
-        device="cpu",
-    )
-    filler.learn(fill_steps)
-    stored = filler.replay_buffer
+    transitions = random_transitions(env, fill_steps)
     buffers = {}
-    for name, strategy in strategies.items():
+    for name in names:
+        strategy = get_strategy(name)
         buffer = strategy.buffer_class(
             fill_steps,
             env.observation_space,
@@ -175,11 +205,8 @@ def sampling_cost(
             device="cpu",
             **strategy.replay_buffer_kwargs(4),
         )
-        buffer.__dict__.update({key: getattr(stored, key) for key in STORAGE})
-        for index in np.flatnonzero(
-            (stored.ep_length[:, 0] > 0) & (stored.ep_start[:, 0] == np.arange(fill_steps))
-        ):
-            buffer._episode_stored((index + np.arange(stored.ep_length[index, 0])) % fill_steps, 0)
+        for transition in transitions:
+            buffer.add(*transition)
         buffers[name] = buffer
     reference = names[0]
     results = []
@@ -200,6 +227,137 @@ def sampling_cost(
         results.append(row)
     env.close()
     return results
+
+
+#: The paper's full table in env steps: 8 tasks x 2 strategies x 10 seeds x 1M steps.
+PAPER_TABLE_STEPS = 8 * 2 * 10 * 1_000_000
+
+
+def _is_rate(name: str) -> bool:
+    return not name.endswith(("_over_sb3", "_over_float32"))
+
+
+def training_table(reports: dict[str, dict]) -> str:
+    """One row per preset and setting (threads, heap): each backend's env steps/s while training, with the
+    share of the float32 compute limit, the sbx / sb3 ratio and the limit itself."""
+    names: list[str] = []
+    for report in reports.values():
+        for rates in report.get("training", {}).values():
+            names += [name for name in rates if _is_rate(name) and name not in names]
+    header = ["preset", "GFLOP / step", "threads", "heap", *names, "sbx / sb3", "compute limit (steps/s)"]
+    rows = []
+    presets = list(dict.fromkeys(preset for report in reports.values() for preset in report.get("training", {})))
+    for preset in presets:
+        for report in reports.values():
+            rates = report.get("training", {}).get(preset)
+            if not rates:
+                continue
+            first = next(rate for name, rate in rates.items() if _is_rate(name))
+            cells = []
+            for name in names:
+                rate = rates.get(name)
+                cells.append(
+                    "-"
+                    if rate is None
+                    else f"{rate['train_steps_per_s']:.1f} "
+                    f"({rate['train_steps_per_s'] / rate['limit_steps_per_s']:.0%})"
+                )
+            ratio = f"{rates['sbx_over_sb3']:.2f}" if "sbx_over_sb3" in rates else "-"
+            rows.append(
+                [
+                    f"`{preset}`",
+                    f"{first['gflop_per_step']:.2f}",
+                    report["threads"],
+                    report.get("malloc", "-"),
+                    *cells,
+                ]
+                + [ratio, f"{first['limit_steps_per_s']:.1f}"]
+            )
+    return table_of(header, rows)
+
+
+def paper_table_cost(reports: dict[str, dict]) -> str:
+    """Core-hours of the paper's full table at each one-thread ``paper`` rate, one run per core ("" without
+    such rates)."""
+    for report in reports.values():
+        rates = report.get("training", {}).get("paper")
+        if report.get("threads") == 1 and rates:
+            costs = [
+                f"{name} {PAPER_TABLE_STEPS / rate['train_steps_per_s'] / 3600:,.0f}"
+                for name, rate in rates.items()
+                if _is_rate(name)
+            ]
+            return (
+                f"At these one-thread `paper` rates the paper's full table ({PAPER_TABLE_STEPS / 1e6:.0f}M env "
+                f"steps: 8 tasks x 2 strategies x 10 seeds x 1M steps), one run per core, takes "
+                f"{', '.join(costs)} core-hours."
+            )
+    return ""
+
+
+def sampling_table(rows: list[dict]) -> str:
+    """One row per batch size and strategy: ``sample()`` and goal selection in us, and their ratios to the
+    first strategy."""
+    names = [key.removesuffix("_sample_us") for key in rows[0] if key.endswith("_sample_us")]
+    return table_of(
+        ["batch", "strategy", "sample() (us)", "ratio", "goal selection (us)", "ratio"],
+        [
+            [
+                row["batch_size"],
+                name,
+                f"{row[f'{name}_sample_us']:.1f}",
+                f"{row[f'{name}_sample_ratio']:.2f}x",
+                f"{row[f'{name}_goals_us']:.1f}",
+                f"{row[f'{name}_goals_ratio']:.2f}x",
+            ]
+            for row in rows
+            for name in names
+        ],
+        "rlrrrr",
+    )
+
+
+PAGE_TITLE = "Training speed"
+
+PAGE_PROSE = """
+`benchmarks/train_throughput.py` builds each preset's agent as `ppb train` does (next_future, one env), on
+each backend (`sb3`, PyTorch; `sbx`, JAX) and matrix-product precision (`+bfloat16`: bfloat16 operands,
+float32 accumulation, `baselines/mixed_precision.py`), collects the preset's `learning_starts` random steps
+and a few untimed training steps (sbx compiles its update there), then times env steps with one gradient
+step each. A list of thread counts or heap settings (`--threads 1,2`, `--malloc reuse,default`) runs each
+setting in a process of its own, since XLA fixes its threads when it starts. The heap setting is `ppb train
+--malloc` (`baselines/allocator.py`): `reuse` keeps freed memory mapped, so that XLA's per-step temporaries
+do not fault in afresh at every gradient step.
+
+Beside each rate, in brackets, its share of the *compute limit*: the float32 matrix-product peak measured in
+the same run (torch, the same threads, a product of the `paper` preset's layer size) divided by the FLOPs of
+one gradient step (`gradient_step_flops`: per sample 4 actor and `7 n_critics` critic forward passes, a
+backward pass counting two, matrix products only). A preset near its limit is bound by its products
+(`paper`); one far below it by everything else: Python, the env, the replay buffer (`small`, `push_cpu`),
+which is where sbx's compiled update gains most. `ppb sweep --dry-run` estimates a grid's wall time from
+one-thread rates (`THROUGHPUT` in `baselines/sweep.py`): measure a machine with this script before planning
+a grid on it. The sampling table, where measured, times each strategy's `sample()` and goal selection on
+buffers holding the same transitions, against the first strategy (`future`).
+"""
+
+
+def render_page(record: dict[str, Any], page: Path) -> str:
+    """The whole training-speed page of ``record``: head, machine line, the training table, the paper
+    table's cost and, where measured, the sampling table."""
+    reports = record["results"]["reports"]
+    text = page_head(record, PAGE_TITLE, PAGE_PROSE, page)
+    if any(report.get("training") for report in reports.values()):
+        env_ids = sorted({report["env"] for report in reports.values()})
+        text += f"\n## Env steps per second while training ({', '.join(env_ids)})\n\n"
+        text += training_table(reports) + "\n"
+        if cost := paper_table_cost(reports):
+            text += f"\n{cost}\n"
+    for label, report in reports.items():
+        if report.get("sampling"):
+            text += (
+                f"\n## Sampling cost ({report['env']}, setting {label})\n\n{sampling_table(report['sampling'])}\n"
+            )
+    return text
 
 
 def main() -> None:
@@ -243,13 +401,20 @@ def main() -> None:
     parser.add_argument("--skip-training", action="store_true", help="measure sampling only")
     parser.add_argument("--skip-sampling", action="store_true", help="measure training only")
     parser.add_argument("--json", help="also write the results to this JSON file")
+    add_page_arguments(parser, "docs/training_speed.md")
     args = parser.parse_args()
+    if args.from_record:
+        if args.page is None:
+            parser.error("--from-record needs --page")
+        publish(args.page, load_record(args.page), render_page)
+        return
     counts = [int(count) for count in args.threads.split(",")]
     mallocs = args.malloc.split(",")
     if unknown := sorted(set(mallocs) - set(MALLOC_CHOICES)):
         parser.error(f"--malloc: unknown {', '.join(unknown)} (choices: {', '.join(MALLOC_CHOICES)})")
     if len(counts) > 1 or len(mallocs) > 1:
-        _compare_processes([(count, malloc) for count in counts for malloc in mallocs], args.json)
+        reports = _compare_processes([(count, malloc) for count in counts for malloc in mallocs], args.json)
+        _publish(args.page, reports)
         return
     args.threads = counts[0]
     apply_malloc(mallocs[0])  # before the models' buffers are allocated
@@ -310,10 +475,12 @@ def main() -> None:
                     f"{rates['sbx']['train_steps_per_s']:.1f} env steps/s: sbx / sb3 = {ratio:.2f}",
                     flush=True,
                 )
+    report["malloc"] = mallocs[0]
     if args.skip_sampling:
         if args.json:
             with open(args.json, "w", encoding="utf-8") as file:
                 json.dump(report, file, indent=2)
+        _publish(args.page, {f"{args.threads} {mallocs[0]}": report})
         return
     batch_sizes = [int(size) for size in args.batch_sizes.split(",")]
     names = args.strategies.split(",")
@@ -328,9 +495,17 @@ def main() -> None:
     if args.json:
         with open(args.json, "w", encoding="utf-8") as file:
             json.dump(report, file, indent=2)
+    _publish(args.page, {f"{args.threads} {mallocs[0]}": report})
 
 
-def _compare_processes(settings: list[tuple[int, str]], json_path: str | None) -> None:
+def _publish(page: Path | None, reports: dict[str, dict]) -> None:
+    """Write ``page`` (where given) from ``reports``, one per ``"THREADS MALLOC"`` setting."""
+    if page is not None:
+        record = new_record("benchmarks/train_throughput.py", sys.argv[1:], {}, {"reports": reports})
+        publish(page, record, render_page)
+
+
+def _compare_processes(settings: list[tuple[int, str]], json_path: str | None) -> dict[str, dict]:
     """Run this benchmark once per (thread count, heap setting) in a process of its own (training only; XLA's
     threads are fixed when it starts), then print the rates side by side."""
     reports = {}
@@ -338,7 +513,7 @@ def _compare_processes(settings: list[tuple[int, str]], json_path: str | None) -
         with tempfile.TemporaryDirectory() as directory:
             path = Path(directory) / "report.json"
             argv = [a for a in _without_option(sys.argv[1:], "--threads") if a != "--skip-training"]
-            argv = _without_option(_without_option(argv, "--json"), "--malloc")
+            argv = _without_option(_without_option(_without_option(argv, "--json"), "--malloc"), "--page")
             command = [sys.executable, __file__, *argv, "--threads", str(count), "--malloc", malloc]
             subprocess.run([*command, "--skip-sampling", "--json", str(path)], check=True)
             reports[count, malloc] = json.loads(path.read_text())
@@ -352,9 +527,11 @@ def _compare_processes(settings: list[tuple[int, str]], json_path: str | None) -
                 for (count, malloc), rate in zip(settings, rates, strict=True)
             )
             print(f"  {preset:>8} {backend}: {cells}")
+    by_label = {f"{count} {malloc}": report for (count, malloc), report in reports.items()}
     if json_path:
         with open(json_path, "w", encoding="utf-8") as file:
-            json.dump({f"{count} {malloc}": report for (count, malloc), report in reports.items()}, file, indent=2)
+            json.dump(by_label, file, indent=2)
+    return by_label
 
 
 def _without_option(argv: list[str], option: str) -> list[str]:
