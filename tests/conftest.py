@@ -1,6 +1,8 @@
-"""Shared test configuration: headless rendering and the parametrisation over the task registry."""
+"""Shared test configuration: headless rendering, the parametrisation over the task registry and the helpers
+several test modules use."""
 
 import contextlib
+import importlib.util
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -15,6 +17,9 @@ import panda_precision_bench  # noqa: E402, F401  (registers the environments)
 from panda_precision_bench.registry import TASKS  # noqa: E402
 
 ENV_IDS = list(TASKS)
+
+#: Skips a test of the sbx backend where Stable Baselines Jax is not installed.
+needs_sbx = pytest.mark.skipif(importlib.util.find_spec("sbx") is None, reason="sbx-rl is not installed")
 
 
 @pytest.fixture(params=ENV_IDS)

@@ -42,5 +42,5 @@ def test_reuse_keeps_a_freed_40_mb_buffer_mapped():
 
 
 def test_an_unknown_setting_is_refused():
-    with pytest.raises(ValueError, match="malloc must be one of reuse, default"):
+    with pytest.raises(ValueError, match="malloc must be one of .*, got 'jemalloc'"):
         apply_malloc("jemalloc")

@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import argparse
 import csv
-import importlib.util
 import json
 import pickle
 from dataclasses import replace
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -20,8 +18,7 @@ from baselines.presets import SMALL
 from baselines.run_settings import recorded_settings
 from baselines.rundir import RunDir
 from baselines.strategies import get_strategy
-
-needs_sbx = pytest.mark.skipif(importlib.util.find_spec("sbx") is None, reason="sbx-rl is not installed")
+from tests.conftest import needs_sbx
 
 #: A tiny sbx run: 300 training steps past learning_starts (1000), 2 evaluation episodes.
 FLAGS = ["--backend", "sbx", "--env", "PandaReach-v0", "--strategy", "next_future", "--preset", "small",
@@ -57,15 +54,17 @@ def test_sweep_passes_the_backend_to_train(tmp_path: Path, monkeypatch: pytest.M
     monkeypatch.setattr(sweep.subprocess, "Popen", lambda command, **kwargs: commands.append(command))
     parser = argparse.ArgumentParser()
     sweep.add_arguments(parser)
-    settings = sweep.train_settings(
-        parser.parse_args(["--out", "x", "--backend", "sbx", "--matmul-dtype", "bfloat16"])
-    )
-    assert settings == {"backend": "sbx", "matmul_dtype": "bfloat16"}
-    for given in (settings, sweep.train_settings(parser.parse_args(["--out", "x"]))):
-        run = sweep.Run(tmp_path / "run", SimpleNamespace(timesteps=1000), "resume", settings=given)
-        sweep.start_training(run, "cpu", 1)
-    assert commands[0][-4:] == ["--backend", "sbx", "--matmul-dtype", "bfloat16"]
-    assert "--backend" not in commands[1] and "--matmul-dtype" not in commands[1]
+    grid = ["--out", "x", "--envs", "PandaReach-v0", "--strategies", "future", "--seeds", "0"]
+    grid += ["--timesteps", "1000"]
+    for given in (["--backend", "sbx", "--matmul-dtype", "bfloat16"], []):
+        (spec,) = sweep.load_grid(sweep.grid_values(parser.parse_args([*grid, *given]))).runs
+        sweep.start_training(sweep.Run(tmp_path / "run", spec, "resume"), "cpu", 1)
+
+    def value(command: list[str], flag: str) -> str:
+        return command[command.index(flag) + 1]
+
+    assert (value(commands[0], "--backend"), value(commands[0], "--matmul-dtype")) == ("sbx", "bfloat16")
+    assert value(commands[1], "--matmul-dtype") == "float32"  # a grid's unnamed setting: the default
 
 
 def test_rl_zoo_conf_refuses_the_sbx_backend(monkeypatch: pytest.MonkeyPatch) -> None:

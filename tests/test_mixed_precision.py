@@ -5,7 +5,6 @@ backend (torch autocast) and the sbx backend (a flax interceptor of ``nn.Dense``
 from __future__ import annotations
 
 import functools
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,7 @@ from baselines.envs import make_goal_vec_env, task_spec
 from baselines.errors import UserError
 from baselines.mixed_precision import use_matmul_dtype
 from baselines.rundir import RunDir
+from tests.conftest import needs_sbx
 
 #: An sb3 run (the torch path: autocast); the sbx path is tested on built models below.
 FLAGS = ["--backend", "sb3", "--env", "PandaReach-v0", "--strategy", "next_future", "--preset", "small",
@@ -69,8 +69,6 @@ def test_unknown_dtypes_and_backends_are_refused() -> None:
 
 
 # --- sbx (jax, flax) ------------------------------------------------------------------------------------
-
-needs_sbx = pytest.mark.skipif(importlib.util.find_spec("sbx") is None, reason="sbx-rl is not installed")
 
 
 def _bfloat16_rounded(array) -> np.ndarray:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +12,27 @@ from baselines.commands import train
 from baselines.errors import UserError
 from baselines.network_init import torch_style_params, use_network_init
 from baselines.rundir import RunConfig
+from tests.conftest import needs_sbx
 
-needs_sbx = pytest.mark.skipif(importlib.util.find_spec("sbx") is None, reason="sbx-rl is not installed")
-CONFIG = RunConfig("PandaReach-v0", "next_future", "small", 0.05, None, 0, 1000, 500, 2, 1)
+#: A one-env Reach run, as its ``config.json`` records it.
+CONFIG = RunConfig.from_json(
+    {
+        "env_id": "PandaReach-v0",
+        "strategy": "next_future",
+        "preset": "small",
+        "distance_threshold": 0.05,
+        "rotation_threshold": None,
+        "seed": 0,
+        "timesteps": 1000,
+        "eval_freq": 500,
+        "eval_episodes": 2,
+        "n_envs": 1,
+        "plugins": [],
+        "backend": "sbx",
+        "matmul_dtype": "float32",
+        "network_init": "torch",
+    }
+)
 
 
 def _layers(params) -> dict[str, dict[str, np.ndarray]]:
