@@ -36,7 +36,7 @@ import json
 import math
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +45,7 @@ from baselines.evaluation import EVAL_SEED_OFFSET, MAX_EVAL_ENVS
 from baselines.kept_policy import chain_problems
 from baselines.provenance import recorded_dynamics
 from baselines.run_settings import SETTINGS, recorded_settings, settings_label, settings_problems
+from baselines.run_spec import CONFIG_FIELDS
 from baselines.rundir import RunConfig, RunDir, atomic_write_json
 from panda_precision_bench.precision import positive_number_problem
 
@@ -65,7 +66,7 @@ __all__ = [
 SCHEMA = 1
 #: Fields of the configuration that every seed of an entry shares, and that name the entry with
 #: :data:`PROVENANCE_KEY`: a different evaluation protocol, budget, run setting or dynamics is another entry.
-CONFIG_KEY = tuple(f.name for f in fields(RunConfig) if f.name != "seed")
+CONFIG_KEY = tuple(name for name in CONFIG_FIELDS if name != "seed")
 PROVENANCE_KEY = (*SETTINGS, "dynamics_fingerprint", "max_episode_steps")
 _PROVENANCE_FIELDS = {
     "dynamics_fingerprint": str,

@@ -22,9 +22,8 @@ seeds and the named spec, from a clean commit (or ``--allow-dirty``, and then ma
 kept (:mod:`baselines.kept_policy`), evaluated again on its evaluation's recorded episodes, gives the outcomes
 the record claims. Nothing of a submitted run is unpickled or executed.
 
-A SPEC is a JSON file (or the name of one in ``leaderboard/specs/``) stating ``env_id``, ``strategy``,
-``preset``, ``distance_threshold`` (and ``rotation_threshold`` for orientation tasks), ``seeds``,
-``timesteps`` and optionally ``eval_freq``, ``eval_episodes``, ``n_envs``, ``success_level`` and ``plugins``.
+A SPEC is a grid file (:mod:`baselines.grid`, or the name of one in ``leaderboard/specs/``) of one env, one
+strategy and one threshold, over its ``seeds``; the run settings it does not name are a new run's defaults.
 """
 
 from __future__ import annotations
@@ -37,7 +36,7 @@ import json
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from itertools import zip_longest
 from pathlib import Path
@@ -58,16 +57,14 @@ from baselines.evidence import (
     run_commits,
     write_entry,
 )
+from baselines.grid import DEFAULT_LEVEL, Grid, load_grid, load_grid_file
 from baselines.metrics import LearningCurve, mean_std_curve, steps_to_success
-from baselines.run_settings import SETTINGS, new_run_settings, recorded_settings, settings_label, settings_problems
-from baselines.rundir import RunConfig, RunDir, atomic_write_json, atomic_write_text
-from panda_precision_bench.precision import positive_number_problem
+from baselines.run_settings import SETTINGS, new_run_settings, recorded_settings, settings_label
+from baselines.run_spec import RunSpec
+from baselines.rundir import RunDir, atomic_write_json, atomic_write_text, run_state
 
 if TYPE_CHECKING:
     from baselines.sweep import Run  # imported where used: it pulls in the trainer
-
-#: A spec by name: ``(name, spec)`` as :func:`load_spec` gives it.
-_NamedSpec = tuple[str, dict[str, Any]]
 
 __all__ = ["COLUMNS", "main", "render_outputs", "rows_from_entries", "verify"]
 
@@ -116,25 +113,8 @@ COLUMNS = (
 )
 #: Fields of an entry that name the comparison it belongs to (all but the strategy).
 GROUP_FIELDS = tuple(name for name in COLUMNS[: COLUMNS.index("seeds")] if name not in ("strategy", "plugins"))
-SPEC_KEYS = {
-    "env_id",
-    "strategy",
-    "preset",
-    "distance_threshold",
-    "rotation_threshold",
-    "seeds",
-    "timesteps",
-    "eval_freq",
-    "eval_episodes",
-    "n_envs",
-    "success_level",
-    "plugins",
-    *SETTINGS,
-}
-DEFAULT_LEVEL = 0.9
 #: The strategy every other one is compared with (the paper's baseline).
 REFERENCE_STRATEGY = "future"
-_DEFAULTS = {"eval_freq": 1000, "eval_episodes": 20, "n_envs": 1, "plugins": []}  # those of ppb train
 
 
 # -- rows from evidence ---------------------------------------------------------------------------------------
@@ -432,8 +412,6 @@ def render_readme(
 def summary_table(board: Path) -> str:
     """The headline results: a compact Markdown table of the current entries trained with the default backend
     and run settings (the root README's results table; the leaderboard's README has every entry)."""
-    from baselines.run_settings import new_run_settings
-
     entries, problems = read_entries(board / "evidence")
     _refuse_problems(problems)
     default = settings_label(new_run_settings({}))
@@ -701,18 +679,21 @@ def _spec_problems(board: Path, entries: Sequence[Entry]) -> list[str]:
     return problems
 
 
-def _spec_mismatches(doc: dict[str, Any], name: str, spec: dict[str, Any]) -> list[str]:
+def _spec_mismatches(doc: dict[str, Any], name: str, spec: Grid) -> list[str]:
     """How the seed file ``doc`` differs from spec ``name``: its seed, each configuration field and each run
     setting, each named by where it lives in the record."""
     seed = doc["config"]["seed"]
-    found = [f"config.seed: {seed} is not a seed of spec {name}"] if seed not in spec["seeds"] else []
-    found += [f"config.{difference}" for difference in _differences(doc["config"], _spec_config(spec, seed))]
-    recorded = recorded_settings(doc["provenance"])
+    found = [f"config.seed: {seed} is not a seed of spec {name}"] if seed not in spec.seeds else []
+    recorded = RunSpec.from_json({**doc["config"], **recorded_settings(doc["provenance"])})
     return found + [
-        f"provenance.{setting} {recorded[setting]!r} (spec: {spec[setting]!r})"
-        for setting in SETTINGS
-        if recorded[setting] != spec[setting]
+        f"{'provenance' if field in SETTINGS else 'config'}.{field} {have!r} (spec: {wanted!r})"
+        for field, have, wanted in recorded.differences(_seed_spec(spec, seed))
     ]
+
+
+def _seed_spec(spec: Grid, seed: int) -> RunSpec:
+    """The run of the one-entry grid ``spec`` with ``seed`` (one of its seeds or not)."""
+    return replace(spec.runs[0], seed=seed)
 
 
 def retire(board: Path, names: Sequence[str], why: str) -> list[Entry]:
@@ -735,82 +716,27 @@ def retire(board: Path, names: Sequence[str], why: str) -> list[Entry]:
 
 
 # -- adding runs ---------------------------------------------------------------------------------------------
-def load_spec(board: Path, name_or_path: str) -> tuple[str, dict[str, Any]]:
-    """``(name, spec)`` from a spec file path or the name of a file in ``board/specs``, validated."""
-    from baselines.envs import task_spec
-    from baselines.presets import PRESETS
-
+def load_spec(board: Path, name_or_path: str) -> tuple[str, Grid]:
+    """``(name, spec)`` from a spec file path or the name of a file in ``board/specs``: a grid of one env,
+    strategy and threshold (:mod:`baselines.grid`) whose unnamed run settings are a new run's defaults,
+    validated (a plugin's strategy is not imported: training checks it)."""
     path = Path(name_or_path)
     if not path.is_file():
         path = board / "specs" / f"{name_or_path.removesuffix('.json')}.json"
-    try:
-        spec = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
+    if not path.is_file():
         known = sorted(p.stem for p in (board / "specs").glob("*.json"))
-        raise UserError(f"no spec {name_or_path!r}; known specs: {', '.join(known) or 'none'}") from None
-    except ValueError as error:
-        raise UserError(f"spec {path} is not valid JSON ({error})") from None
-    if not isinstance(spec, dict):
-        raise UserError(f"spec {path}: not a JSON object")
-    missing = {"env_id", "strategy", "preset", "distance_threshold", "seeds", "timesteps"} - spec.keys()
-    unknown = spec.keys() - SPEC_KEYS
-    if missing or unknown:
-        raise UserError(f"spec {path}: missing keys {sorted(missing)}, unknown keys {sorted(unknown)}")
-    seeds = spec["seeds"]
-    if (
-        not isinstance(seeds, list)
-        or not seeds
-        or len(set(seeds)) != len(seeds)
-        or not all(isinstance(seed, int) and not isinstance(seed, bool) for seed in seeds)
-    ):
-        raise UserError(f"spec {path}: seeds must be a non-empty list of distinct integers")
-    for name in ("timesteps", "eval_freq", "eval_episodes", "n_envs"):
-        value = spec.get(name, 1)
-        if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
-            raise UserError(f"spec {path}: {name} must be a positive integer, got {value!r}")
-    for name in ("distance_threshold", "rotation_threshold"):
-        value = spec.get(name)
-        problem = None if value is None and name == "rotation_threshold" else positive_number_problem(value)
-        if problem is not None:
-            raise UserError(f"spec {path}: {name} {problem}")
-    task_spec(spec["env_id"])
-    if spec["preset"] not in PRESETS:
-        raise UserError(f"spec {path}: unknown preset {spec['preset']!r}; known: {', '.join(PRESETS)}")
-    spec.update(new_run_settings(spec))
-    problems = settings_problems(spec)
-    if problems:
-        raise UserError(f"spec {path}: {'; '.join(problems)}")
-    level = spec.get("success_level", DEFAULT_LEVEL)
-    if not isinstance(level, (int, float)) or not 0 < level <= 1:
-        raise UserError(f"spec {path}: success_level must be in (0, 1], got {level!r}")
+        raise UserError(f"no spec {name_or_path!r}; known specs: {', '.join(known) or 'none'}")
+    try:
+        values = load_grid_file(path)
+        spec = load_grid({**values, **new_run_settings(values)}, import_plugins=False)
+    except UserError as error:
+        raise UserError(f"spec {path}: {error}") from None
+    if len(spec.runs) != len(spec.seeds):
+        raise UserError(
+            f"spec {path}: names {len(spec.runs) // len(spec.seeds)} configurations; a spec is one "
+            "entry: one env, strategy and threshold"
+        )
     return path.stem, spec
-
-
-def _spec_config(spec: dict[str, Any], seed: int) -> dict[str, Any]:
-    """The run configuration that ``spec`` asks for with ``seed``, with ``ppb train``'s defaults filled in."""
-    from baselines.envs import task_spec
-
-    rotation = spec.get("rotation_threshold")
-    if rotation is None and task_spec(spec["env_id"]).has_orientation:
-        rotation = task_spec(spec["env_id"]).rotation_threshold
-    return {
-        "env_id": spec["env_id"],
-        "strategy": spec["strategy"],
-        "preset": spec["preset"],
-        "distance_threshold": spec["distance_threshold"],
-        "rotation_threshold": rotation,
-        "seed": seed,
-        "timesteps": spec["timesteps"],
-        **{name: spec.get(name, default) for name, default in _DEFAULTS.items()},
-    }
-
-
-def _differences(config: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
-    return [
-        f"{name} {config.get(name)!r} (spec: {value!r})"
-        for name, value in wanted.items()
-        if (list(config.get(name)) if name == "plugins" else config.get(name)) != value
-    ]
 
 
 def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
@@ -825,9 +751,8 @@ def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
     evaluations = doc["evaluations"]
     if "policy_sha256" not in evaluations[0]:
         return [f"{run.path}: evaluations: no kept policies (a run of an older ppb train): retrain it to add it"]
-    config = RunConfig.from_json(doc["config"])
-    settings = recorded_settings(doc["provenance"])  # check_evidence has checked them
-    model = build_policy(config, settings, device)
+    config = RunSpec.from_json({**doc["config"], **recorded_settings(doc["provenance"])})  # checked by now
+    model = build_policy(config, config.settings, device)
     env = make_eval_env(config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold)
     try:
         for index, evaluation in enumerate(evaluations):
@@ -838,7 +763,7 @@ def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
             arrays = read_policy(path)
             if policy_digest(arrays) != evaluation["policy_sha256"]:
                 return [f"{where}.policy_sha256: {path.name} is another policy than the one recorded"]
-            load_policy_arrays(model, settings["backend"], arrays)
+            load_policy_arrays(model, config.backend, arrays)
             again = [
                 o.as_list() for o in evaluate(model, env, config.eval_episodes, evaluation["eval_seed"]).outcomes
             ]
@@ -868,7 +793,7 @@ def _dynamics_problems(run: RunDir, doc: dict[str, Any]) -> list[str]:
 
 
 def validate_runs(
-    runs: Sequence[RunDir], spec: tuple[str, dict[str, Any]] | None, allow_dirty: bool, device: str = "cpu"
+    runs: Sequence[RunDir], spec: tuple[str, Grid] | None, allow_dirty: bool, device: str = "cpu"
 ) -> list[dict[str, Any]]:
     """The seed files of ``runs`` if every check passes; otherwise :class:`UserError` listing every rejected
     run with the field at fault."""
@@ -878,8 +803,7 @@ def validate_runs(
         if not run.exists():
             problems.append(f"{run.path}: config.json: not a run directory")
             continue
-        metrics = run.read_metrics() if run.metrics_json.exists() else {"complete": False, "evaluations": []}
-        if not metrics["complete"]:
+        if not run.read_metrics(missing_ok=True)["complete"]:
             problems.append(f"{run.path}: metrics.json complete: false (resume the run first)")
             continue
         if not run.final_model.exists():
@@ -926,7 +850,7 @@ def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float |
     """Validate ``runs``, write their evidence (adding to the entry of their configuration), and re-render."""
     spec = load_spec(board, spec_name) if spec_name else None
     if level is None:
-        level = spec[1].get("success_level", DEFAULT_LEVEL) if spec else DEFAULT_LEVEL
+        level = spec[1].success_level if spec else DEFAULT_LEVEL
     if not 0 < level <= 1:
         raise UserError(f"--level must be in (0, 1], got {level}")
     docs = validate_runs(runs, spec, allow_dirty)
@@ -937,7 +861,7 @@ def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float |
 def _add_docs(
     board: Path,
     docs: list[dict[str, Any]],
-    spec: tuple[str, dict[str, Any]] | None,
+    spec: tuple[str, Grid] | None,
     level: float,
     allow_dirty: bool,
 ) -> Entry:
@@ -964,43 +888,20 @@ def _add_docs(
 
 
 # -- reproducing specs ---------------------------------------------------------------------------------------
-def _run_state(run: RunDir, spec: dict[str, Any], seed: int) -> str:
-    """``"new"``, ``"resume"`` or ``"done"`` for a run directory of ``spec`` and ``seed``; :class:`UserError` if
-    it holds a run whose configuration or dynamics differ from the spec's in any field."""
-    from baselines.provenance import dynamics, recorded_dynamics
-
-    if not run.exists():
-        return "new"
-    config_json = run.read_config_json()
-    different = _differences(config_json, _spec_config(spec, seed))
-    recorded = recorded_settings(config_json)
-    different += [
-        f"{name} {recorded[name]!r} (spec: {spec[name]!r})" for name in SETTINGS if recorded[name] != spec[name]
-    ]
-    today, recorded_today = dynamics(spec["env_id"]), recorded_dynamics(spec["env_id"], config_json)
-    different += [
-        f"{name} {config_json.get(name)!r} (today's env: {value!r})"
-        for name, value in today.items()
-        if recorded_today[name] != value
-    ]
-    if different:
-        raise UserError(f"{run.path} holds a different run ({'; '.join(different)}); move it away")
-    return "done" if run.metrics_json.exists() and run.read_metrics()["complete"] else "resume"
-
-
 def _seed_dir(runs_root: Path, name: str, seed: int) -> Path:
     """Where ``reproduce`` trains seed ``seed`` of spec ``name``."""
     return runs_root / name / f"seed{seed}"
 
 
-def _spec_run(spec: dict[str, Any], seed: int, path: Path) -> Run:
-    """The :class:`baselines.sweep.Run` that trains ``spec`` with ``seed`` in ``path``: its configuration, the
-    spec's run settings and the directory's state (:func:`_run_state`)."""
+def _spec_run(spec: RunSpec, path: Path) -> Run:
+    """The :class:`baselines.sweep.Run` that trains ``spec`` in ``path``, with the directory's state;
+    :class:`UserError` if it holds another run (:func:`~baselines.rundir.run_state`)."""
     from baselines.sweep import Run
 
-    config = RunConfig.from_json(_spec_config(spec, seed))
-    settings = {name: spec[name] for name in SETTINGS}
-    return Run(path.absolute(), config, _run_state(RunDir(path), spec, seed), settings=settings)
+    state, problem = run_state(path, spec)
+    if state == "conflict":
+        raise UserError(problem)
+    return Run(path.absolute(), spec, state)
 
 
 def _held(entries: Sequence[Entry], run: RunDir) -> bool:
@@ -1038,17 +939,17 @@ def reproduce(
     loaded = [load_spec(board, name) for name in specs]
     if seeds is not None:
         for name, spec in loaded:
-            if missing := [seed for seed in seeds if seed not in spec["seeds"]]:
+            if missing := [seed for seed in seeds if seed not in spec.seeds]:
                 raise UserError(
                     f"spec {name} has no seed {', '.join(map(str, missing))} (its seeds: "
-                    f"{', '.join(map(str, spec['seeds']))})"
+                    f"{', '.join(map(str, spec.seeds))})"
                 )
-        loaded = [(name, {**spec, "seeds": [s for s in spec["seeds"] if s in seeds]}) for name, spec in loaded]
+    chosen = [(name, [run for run in spec.runs if seeds is None or run.seed in seeds]) for name, spec in loaded]
     runs = [
-        _spec_run(spec, seed, _seed_dir(runs_root, name, seed))
-        for seeds_now in zip_longest(*(spec["seeds"] for _, spec in loaded))  # the n-th seed of every spec
-        for (name, spec), seed in zip(loaded, seeds_now, strict=True)
-        if seed is not None
+        _spec_run(spec, _seed_dir(runs_root, name, spec.seed))
+        for nth in zip_longest(*(specs for _, specs in chosen))  # the n-th seed of every spec
+        for (name, _), spec in zip(chosen, nth, strict=True)
+        if spec is not None
     ]
     todo = [run for run in runs if run.state != "done"]
     if todo:
@@ -1060,10 +961,10 @@ def reproduce(
     if failed:
         raise UserError("training failed for " + ", ".join(f"{path} ({why})" for path, why in failed.items()))
     entries, _ = read_entries(board / "evidence")
-    for name, spec in loaded:
+    for name, specs in chosen:
         runs = [
             run
-            for run in (RunDir(_seed_dir(runs_root, name, seed)) for seed in spec["seeds"])
+            for run in (RunDir(_seed_dir(runs_root, name, spec.seed)) for spec in specs)
             if not _held(entries, run)
         ]
         if runs:
@@ -1071,13 +972,13 @@ def reproduce(
             print(f"added {name}: seeds {' '.join(str(d['config']['seed']) for d in entry.seeds)}")
 
 
-def _committed_entry(board: Path, name: str, spec: dict[str, Any]) -> Entry:
+def _committed_entry(board: Path, name: str, spec: Grid) -> Entry:
     """The current entry that spec ``name`` added, on today's dynamics (:class:`UserError` if there is none)."""
     from baselines.provenance import dynamics
 
     entries, problems = read_entries(board / "evidence")
     _refuse_problems(problems)
-    today = dynamics(spec["env_id"])["dynamics_fingerprint"]
+    today = dynamics(spec.envs[0])["dynamics_fingerprint"]
     found = [e for e in entries if e.spec == name and not e.stale and e.key["dynamics_fingerprint"] == today]
     if not found:
         raise UserError(f"spec {name}: the leaderboard has no entry of it on today's dynamics to check against")
@@ -1113,16 +1014,16 @@ def check_reproduction(
             raise UserError(
                 f"entry {entry.name} has no seed {', '.join(map(str, missing))} (it has {sorted(held)})"
             )
-        budget = spec["timesteps"] if until is None else until
-        eval_freq = spec.get("eval_freq", _DEFAULTS["eval_freq"])
-        if not 0 < budget <= spec["timesteps"] or budget % eval_freq:
+        full = spec.runs[0]
+        budget = full.timesteps if until is None else until
+        if not 0 < budget <= full.timesteps or budget % full.eval_freq:
             raise UserError(
-                f"--until {until}: must be a multiple of spec {name}'s evaluation period {eval_freq}, at most its "
-                f"budget {spec['timesteps']}"
+                f"--until {until}: must be a multiple of spec {name}'s evaluation period {full.eval_freq}, at "
+                f"most its budget {full.timesteps}"
             )
         folder = runs_root / "check" / (name if until is None else f"{name}_until{until}")
         for seed in chosen:
-            run = _spec_run({**spec, "timesteps": budget}, seed, folder / f"seed{seed}")
+            run = _spec_run(_seed_spec(spec, seed).with_timesteps(budget), folder / f"seed{seed}")
             planned.append((name, entry, held[seed], run))
     todo = [run for *_, run in planned if run.state != "done"]
     if todo:

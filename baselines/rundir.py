@@ -2,7 +2,7 @@
 
 A run directory holds::
 
-    config.json            RunConfig, preset values, package versions, commit, creation time
+    config.json            RunSpec, preset values, package versions, commit, creation time
     metrics.json           {"config": ..., "complete": bool, "evaluations": [row, ...]}
     metrics.csv            the same rows, each with the run's env, strategy, preset, thresholds and seed
     checkpoints/LATEST     name of the newest complete checkpoint directory
@@ -19,13 +19,13 @@ complete version of each file.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import os
 import pickle
 import shutil
 import tempfile
-from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -33,8 +33,13 @@ import numpy as np
 
 from baselines.errors import UserError
 from baselines.metrics import LearningCurve
+from baselines.provenance import dynamics, recorded_dynamics
+from baselines.run_spec import RunSpec
 
-__all__ = ["RunConfig", "RunDir", "atomic_write_text"]
+__all__ = ["RunConfig", "RunDir", "atomic_write_text", "run_state"]
+
+#: The name the trainer, evaluator and evidence know a run's specification by.
+RunConfig = RunSpec
 
 #: Columns of a metrics row, in CSV order after the identifying columns.
 METRIC_COLUMNS = (
@@ -77,46 +82,6 @@ def atomic_write_json(path: Path, value: Any) -> None:
     atomic_write_text(path, json.dumps(value, indent=2) + "\n")
 
 
-@dataclass(frozen=True)
-class RunConfig:
-    """Everything that defines a training run (thresholds resolved to numbers)."""
-
-    env_id: str
-    strategy: str
-    preset: str
-    distance_threshold: float
-    rotation_threshold: float | None
-    seed: int
-    timesteps: int
-    eval_freq: int
-    eval_episodes: int
-    n_envs: int
-    plugins: tuple[str, ...] = field(default=())
-
-    def to_json(self) -> dict[str, Any]:
-        values = asdict(self)
-        values["plugins"] = list(self.plugins)
-        return values
-
-    @classmethod
-    def from_json(cls, values: dict[str, Any]) -> RunConfig:
-        names = {f.name for f in fields(cls)}
-        return cls(
-            **{**{k: v for k, v in values.items() if k in names}, "plugins": tuple(values.get("plugins", ()))}
-        )
-
-    def identity(self) -> dict[str, Any]:
-        """The columns that name the run in every metrics row."""
-        return {
-            "env_id": self.env_id,
-            "strategy": self.strategy,
-            "preset": self.preset,
-            "distance_threshold": self.distance_threshold,
-            "rotation_threshold": self.rotation_threshold,
-            "seed": self.seed,
-        }
-
-
 class RunDir:
     """Paths and atomic reads/writes of one run directory (see the module docstring for the layout)."""
 
@@ -133,17 +98,18 @@ class RunDir:
     def exists(self) -> bool:
         return self.config_file.exists()
 
-    def write_config(self, config: RunConfig, extra: dict[str, Any]) -> None:
-        atomic_write_json(self.config_file, {**config.to_json(), **extra})
+    def write_config(self, spec: RunSpec, extra: dict[str, Any]) -> None:
+        """``config.json``: the spec's configuration and run settings, then ``extra`` (provenance)."""
+        atomic_write_json(self.config_file, {**spec.to_json(), **spec.settings, **extra})
 
-    def read_config(self) -> RunConfig:
-        return RunConfig.from_json(self._read_json(self.config_file, "run configuration"))
+    def read_config(self) -> RunSpec:
+        return RunSpec.from_json(self._read_json(self.config_file, "run configuration"))
 
     def read_config_json(self) -> dict[str, Any]:
         """The whole config file, including preset values and provenance."""
         return self._read_json(self.config_file, "run configuration")
 
-    def write_metrics(self, config: RunConfig, rows: list[dict[str, Any]], complete: bool) -> None:
+    def write_metrics(self, config: RunSpec, rows: list[dict[str, Any]], complete: bool) -> None:
         """Write the evaluation rows as ``metrics.json`` and ``metrics.csv``."""
         atomic_write_json(
             self.metrics_json, {"config": config.to_json(), "complete": complete, "evaluations": rows}
@@ -158,7 +124,11 @@ class RunDir:
             writer.writerow({**config.identity(), **row})
         atomic_write_text(self.metrics_csv, text.getvalue())
 
-    def read_metrics(self) -> dict[str, Any]:
+    def read_metrics(self, missing_ok: bool = False) -> dict[str, Any]:
+        """``metrics.json``; with ``missing_ok``, a run without one (stopped before its first evaluation) reads as
+        a record of no evaluations."""
+        if missing_ok and not self.metrics_json.exists():
+            return {"complete": False, "evaluations": []}
         return self._read_json(self.metrics_json, "metrics file")
 
     def learning_curve(self, metric: str = "success_rate") -> LearningCurve:
@@ -224,3 +194,44 @@ class RunDir:
             raise UserError(f"no {what} at {path}") from None
         except (OSError, ValueError) as error:
             raise UserError(f"{what} {path} is unreadable ({error})") from None
+
+
+def run_state(path: Path, wanted: RunSpec) -> tuple[str, str]:
+    """``(state, problem)`` of the directory ``path`` that should hold the run ``wanted``: ``new`` (nothing
+    there yet), ``resume`` (interrupted, or a shorter budget), ``done`` (complete at the budget) or ``conflict``
+    (it holds another run: another field but a shorter budget, another run setting, or other dynamics than
+    today's env; ``problem`` says which and what to do)."""
+    run = RunDir(path)
+    if not path.exists() or not any(path.iterdir()):
+        return "new", ""
+    try:
+        config_json = run.read_config_json()
+        have = RunSpec.from_json(config_json)
+        metrics = run.read_metrics(missing_ok=True)
+    except (UserError, KeyError) as error:
+        return "conflict", f"{path} holds no readable run ({error}): move it away or change --out"
+    different = [
+        f"{name}={mine!r}, not {theirs!r}"
+        for name, mine, theirs in have.differences(wanted)
+        if name != "timesteps"
+    ]
+    if have.timesteps > wanted.timesteps:
+        different.append(f"timesteps={have.timesteps}, more than {wanted.timesteps}")
+    today, recorded = _today_dynamics(wanted.env_id), recorded_dynamics(wanted.env_id, config_json)
+    different += [
+        f"{name}={config_json.get(name)!r}, today's env has {value!r}"
+        for name, value in today.items()
+        if recorded[name] != value
+    ]
+    if different:
+        return "conflict", f"{path} holds a different run ({'; '.join(different)}): move it away or change --out"
+    rows = metrics["evaluations"]
+    if metrics["complete"] and rows and rows[-1]["timesteps"] == wanted.timesteps:
+        return "done", ""
+    return "resume", ""
+
+
+@functools.cache
+def _today_dynamics(env_id: str) -> dict[str, object]:
+    """:func:`~baselines.provenance.dynamics`, made once per env (it builds the env)."""
+    return dynamics(env_id)

@@ -27,28 +27,31 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields
-from itertools import product
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from baselines.commands import add_command, run_standalone, train
-from baselines.envs import task_spec
+from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
-from baselines.run_settings import (
-    BACKENDS,
-    DEFAULT_BACKEND,
-    DEFAULT_NETWORK_INIT,
-    MATMUL_DTYPES,
-    NETWORK_INITS,
-    SETTINGS,
-    new_run_settings,
-    recorded_settings,
-)
+from baselines.grid import AXES, GRID_KEYS, Grid, load_grid, load_grid_file, parse_seeds
+from baselines.run_settings import SETTINGS, new_run_settings, recorded_settings
+from baselines.run_spec import FIELDS, RunSpec, add_run_arguments, run_flags
+from baselines.rundir import RunDir, run_state
 from panda_precision_bench.arguments import positive_float, positive_int
-from panda_precision_bench.precision import validate_thresholds
 
-__all__ = ["HELP", "Grid", "Run", "add_arguments", "load_grid", "main", "parse_seeds", "plan", "register", "run"]
+__all__ = [
+    "HELP",
+    "Grid",
+    "Run",
+    "add_arguments",
+    "load_grid",
+    "main",
+    "parse_seeds",
+    "plan",
+    "register",
+    "run",
+    "train_runs",
+]
 
 HELP = "train a grid of runs (envs x strategies x thresholds x seeds), resumable, local or Ray"
 
@@ -82,55 +85,16 @@ POLL_S = 1.0
 #: Seconds between two progress lines when only the step counts changed (a change of state prints at once).
 PRINT_S = 30.0
 
-#: Keys of a ``--grid`` file (and of :class:`Grid`); ``notes`` is free text, ignored.
-GRID_KEYS = (
-    "envs",
-    "strategies",
-    "thresholds",
-    "seeds",
-    "preset",
-    "timesteps",
-    "eval_freq",
-    "eval_episodes",
-    "n_envs",
-    "rotation_threshold",
-    "plugins",
-)
-REQUIRED_KEYS = ("envs", "strategies", "seeds", "timesteps")
-
-
-@dataclass(frozen=True)
-class Grid:
-    """A validated grid: the product of its envs, strategies, thresholds (m) and seeds, with shared settings.
-    Without ``thresholds`` each env runs at its task's default distance threshold, as ``ppb train`` does."""
-
-    envs: tuple[str, ...]
-    strategies: tuple[str, ...]
-    thresholds: tuple[float, ...] | None
-    seeds: tuple[int, ...]
-    preset: str
-    timesteps: int
-    eval_freq: int
-    eval_episodes: int
-    n_envs: int
-    rotation_threshold: float | None
-    plugins: tuple[str, ...]
-
 
 @dataclass(frozen=True)
 class Run:
-    """One run of a grid: where it lives, the configuration it must hold and its state on disk.
-
-    ``state`` is ``new`` (no directory yet), ``resume`` (interrupted, or a shorter budget), ``done`` (complete
-    at the budget) or ``conflict`` (the directory holds something else, explained in ``problem``). ``settings``
-    are the run settings (:mod:`baselines.run_settings`) it is trained with, given to every start of it, so
-    that a resumed run whose recorded settings differ fails."""
+    """One run of a grid: where it lives, the spec it must hold and its state on disk (:func:`run_state`):
+    ``new``, ``resume``, ``done`` or ``conflict`` (explained in ``problem``)."""
 
     path: Path
-    config: Any  # baselines.rundir.RunConfig, imported lazily so that --help stays fast
+    spec: RunSpec
     state: str
     problem: str = ""
-    settings: dict[str, str] = field(default_factory=dict)
 
     @property
     def log(self) -> Path:
@@ -138,232 +102,43 @@ class Run:
 
     @property
     def name(self) -> str:
-        c = self.config
-        return f"{c.env_id}/{c.strategy}/d{c.distance_threshold:g}/seed{c.seed}"
+        s = self.spec
+        return f"{s.env_id}/{s.strategy}/d{s.distance_threshold:g}/seed{s.seed}"
 
     def train_args(self) -> list[str]:
-        """``baselines.commands.train`` flags for this run (new or resumed), without device and thread settings."""
-        c = self.config
+        """``baselines.commands.train`` flags for this run (new or resumed), without device and thread settings;
+        a resumed run is given its run settings too, which ``ppb train`` checks against the recorded ones."""
         if self.state == "resume":
-            return ["--out", str(self.path), "--resume", "--timesteps", str(c.timesteps)]
-        flags = {
-            "--env": c.env_id,
-            "--strategy": c.strategy,
-            "--preset": c.preset,
-            "--distance-threshold": repr(c.distance_threshold),
-            "--rotation-threshold": None if c.rotation_threshold is None else repr(c.rotation_threshold),
-            "--seed": c.seed,
-            "--timesteps": c.timesteps,
-            "--eval-freq": c.eval_freq,
-            "--eval-episodes": c.eval_episodes,
-            "--n-envs": c.n_envs,
-        }
-        args = ["--out", str(self.path)]
-        for flag, value in flags.items():
-            if value is not None:
-                args += [flag, str(value)]
-        for plugin in c.plugins:
-            args += ["--plugin", plugin]
-        return args
-
-
-# --- the grid ---------------------------------------------------------------------------------------------------
-
-
-def parse_seeds(value: str | Sequence[int]) -> tuple[int, ...]:
-    """Seeds from ``"0-9"``, ``"0,3,5"``, ``"0-4,8"`` or a list of integers; :class:`UserError` for anything else
-    (negative, reversed range, duplicates, empty)."""
-    if isinstance(value, str):
-        seeds: list[int] = []
-        for item in value.split(","):
-            low, dash, high = item.strip().partition("-")
-            try:
-                bounds = (int(low), int(high)) if dash else (int(low), int(low))
-            except ValueError:
-                raise UserError(
-                    f"bad seed list {value!r}: {item.strip()!r} is not a seed or a range A-B"
-                ) from None
-            if bounds[0] > bounds[1]:
-                raise UserError(f"bad seed list {value!r}: range {item.strip()!r} is empty")
-            seeds += range(bounds[0], bounds[1] + 1)
-    elif isinstance(value, list) and all(isinstance(seed, int) and not isinstance(seed, bool) for seed in value):
-        seeds = list(value)
-    else:
-        raise UserError(f"bad seed list {value!r}: give a string like '0-9' or '0,3,5', or a list of integers")
-    if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
-        raise UserError(f"bad seed list {value!r}: seeds must be distinct non-negative integers")
-    return tuple(seeds)
-
-
-def _names(key: str, value: str | Sequence[str]) -> tuple[str, ...]:
-    """A comma-separated string or a list of names, non-empty and without repeats."""
-    names = [name.strip() for name in value.split(",")] if isinstance(value, str) else list(value)
-    if not names or not all(isinstance(name, str) and name for name in names) or len(set(names)) != len(names):
-        raise UserError(f"bad {key} {value!r}: give distinct names, comma-separated")
-    return tuple(names)
-
-
-def _positive_numbers(key: str, value: str | Sequence[float]) -> tuple[float, ...]:
-    """A comma-separated string or a list of distinct positive finite numbers (checked as every threshold is:
-    :func:`panda_precision_bench.precision.validate_thresholds`)."""
-    try:
-        items = [float(item) for item in value.split(",")] if isinstance(value, str) else list(value)
-        return validate_thresholds(key, items, distinct=True)
-    except (TypeError, ValueError) as error:
-        raise UserError(
-            f"bad {key} {value!r}: give distinct positive numbers, comma-separated ({error})"
-        ) from None
-
-
-def _positive_int(key: str, value: Any) -> int:
-    """``value`` of the grid key ``key`` if it is a positive integer (JSON values are not parsed by argparse)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-        raise UserError(f"bad {key} {value!r}: must be a positive integer")
-    return value
-
-
-def load_grid_file(path: str) -> dict[str, Any]:
-    """The keys of a ``--grid`` JSON file; :class:`UserError` if it is missing, invalid or has unknown keys."""
-    try:
-        values = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UserError(f"no grid file {path}") from None
-    except (OSError, ValueError) as error:
-        raise UserError(f"grid file {path} is unreadable ({error})") from None
-    if not isinstance(values, dict):
-        raise UserError(f"grid file {path} must hold a JSON object")
-    unknown = sorted(values.keys() - {*GRID_KEYS, "notes"})
-    if unknown:
-        raise UserError(f"grid file {path}: unknown keys {unknown}; known: {', '.join(GRID_KEYS)}")
-    values.pop("notes", None)
-    return values
-
-
-def _absolute(plugin: str) -> str:
-    """Plugin files as absolute paths, as ``ppb train`` records them (so that configs compare equal)."""
-    return str(Path(plugin).resolve()) if plugin.endswith(".py") else plugin
-
-
-def load_grid(values: dict[str, Any]) -> Grid:
-    """Validate merged grid values (file keys overridden by flags) into a :class:`Grid`; unknown envs,
-    strategies (after loading the plugins) and presets are a :class:`UserError` naming the value."""
-    from baselines.presets import PRESETS
-    from baselines.strategies import get_strategy, load_plugins
-    from panda_precision_bench.registry import TASKS
-
-    missing = [key for key in REQUIRED_KEYS if values.get(key) is None]
-    if missing:
-        raise UserError(f"the grid needs {', '.join('--' + key.replace('_', '-') for key in missing)}")
-    envs = _names("envs", values["envs"])
-    for env_id in envs:
-        if env_id not in TASKS:
-            raise UserError(f"unknown environment {env_id!r}; known: {', '.join(TASKS)}")
-    plugins = tuple(_absolute(plugin) for plugin in values.get("plugins") or ())
-    strategies = _names("strategies", values["strategies"])
-    try:
-        load_plugins(plugins)
-        for strategy in strategies:
-            get_strategy(strategy)
-    except ValueError as error:
-        raise UserError(str(error)) from None
-    preset = values.get("preset", train.DEFAULTS["preset"])
-    if preset not in PRESETS:
-        raise UserError(f"unknown preset {preset!r}; known presets: {', '.join(PRESETS)}")
-    settings = {key: values.get(key, train.DEFAULTS[key]) for key in ("eval_freq", "eval_episodes", "n_envs")}
-    grid = Grid(
-        envs=envs,
-        strategies=strategies,
-        thresholds=None
-        if values.get("thresholds") is None
-        else _positive_numbers("thresholds", values["thresholds"]),
-        seeds=parse_seeds(values["seeds"]),
-        preset=preset,
-        timesteps=_positive_int("timesteps", values["timesteps"]),
-        **{key: _positive_int(key, value) for key, value in settings.items()},
-        rotation_threshold=None
-        if values.get("rotation_threshold") is None
-        else _positive_numbers("rotation_threshold", [values["rotation_threshold"]])[0],
-        plugins=plugins,
-    )
-    if grid.timesteps % grid.n_envs:
-        raise UserError(f"timesteps ({grid.timesteps}) must be a multiple of n_envs ({grid.n_envs})")
-    return grid
+            resume = ["--resume", "--timesteps", str(self.spec.timesteps)]
+            return ["--out", str(self.path), *resume, *run_flags(self.spec, SETTINGS)]
+        return ["--out", str(self.path), *run_flags(self.spec)]
 
 
 # --- the runs and their states ----------------------------------------------------------------------------------
 
 
-def run_config(grid: Grid, env_id: str, strategy: str, threshold: float, seed: int) -> Any:
-    """The RunConfig that ``ppb train`` records for this point of the grid: the task's rotation threshold
-    unless the grid sets one (orientation tasks only), eval_freq rounded up to whole episodes of all envs."""
-    from baselines.rundir import RunConfig
-    from panda_precision_bench.registry import TASKS
-
-    spec = TASKS[env_id]
-    rotation = spec.rotation_threshold
-    if rotation is not None and grid.rotation_threshold is not None:
-        rotation = grid.rotation_threshold
-    episode_steps = grid.n_envs * spec.max_episode_steps
-    return RunConfig(
-        env_id=env_id,
-        strategy=strategy,
-        preset=grid.preset,
-        distance_threshold=threshold,
-        rotation_threshold=rotation,
-        seed=seed,
-        timesteps=grid.timesteps,
-        eval_freq=math.ceil(grid.eval_freq / episode_steps) * episode_steps,
-        eval_episodes=grid.eval_episodes,
-        n_envs=grid.n_envs,
-        plugins=grid.plugins,
-    )
-
-
-def run_state(path: Path, wanted: Any, settings: dict[str, str] | None = None) -> tuple[str, str]:
-    """``(state, problem)`` of the run directory ``path`` that should hold the RunConfig ``wanted``, trained
-    with the ``settings`` given (``backend``, ``matmul_dtype``, ``network_init``: a run recorded with others is a
-    conflict)."""
-    from baselines.rundir import RunDir
-
-    run = RunDir(path)
-    if not path.exists() or not any(path.iterdir()):
-        return "new", ""
-    try:
-        have = run.read_config()
-        metrics = run.read_metrics() if run.metrics_json.exists() else {"complete": False, "evaluations": []}
-    except UserError as error:
-        return "conflict", str(error)
-    different = [
-        f"{f.name}={getattr(have, f.name)!r}, not {getattr(wanted, f.name)!r}"
-        for f in fields(wanted)
-        if f.name != "timesteps" and getattr(have, f.name) != getattr(wanted, f.name)
-    ]
-    if have.timesteps > wanted.timesteps:
-        different.append(f"timesteps={have.timesteps}, more than {wanted.timesteps}")
-    if settings:
-        recorded = recorded_settings(run.read_config_json())
-        for name, value in settings.items():
-            if recorded[name] != value:
-                different.append(f"{name}={recorded[name]!r}, not {value!r}")
-    if different:
-        return "conflict", f"{path} holds a different run ({'; '.join(different)}): move it away or change --out"
-    rows = metrics["evaluations"]
-    if metrics["complete"] and rows and rows[-1]["timesteps"] == wanted.timesteps:
-        return "done", ""
-    return "resume", ""
-
-
-def plan(grid: Grid, out: Path, settings: dict[str, str] | None = None) -> list[Run]:
-    """Every run of ``grid`` under ``out`` with its state (:func:`run_state` with ``settings``), ordered seed by
-    seed (the first seed of every configuration, then the second, ...) so that an interrupted sweep leaves
-    comparable partial results."""
+def plan(grid: Grid, out: Path) -> list[Run]:
+    """Every run of ``grid`` under ``out`` (``out/<env>/<strategy>/d<threshold>/seed<seed>``, in the grid's seed
+    by seed order, so that an interrupted sweep leaves comparable partial results) with its state; a run
+    setting the grid does not name is an existing run's own."""
     runs = []
-    for seed, env_id, strategy in product(grid.seeds, grid.envs, grid.strategies):
-        for threshold in grid.thresholds or (task_spec(env_id).distance_threshold,):
-            path = (out / env_id / strategy / f"d{threshold:g}" / f"seed{seed}").absolute()
-            config = run_config(grid, env_id, strategy, threshold, seed)
-            runs.append(Run(path, config, *run_state(path, config, settings), settings=dict(settings or {})))
+    for spec in grid.runs:
+        path = (
+            out / spec.env_id / spec.strategy / f"d{spec.distance_threshold:g}" / f"seed{spec.seed}"
+        ).absolute()
+        spec = _with_recorded_settings(spec, RunDir(path), grid.settings)
+        runs.append(Run(path, spec, *run_state(path, spec)))
     return runs
+
+
+def _with_recorded_settings(spec: RunSpec, run: RunDir, named: dict[str, str]) -> RunSpec:
+    """``spec`` with the settings that ``run`` records for those not ``named`` (as ``ppb train --resume``
+    takes them), if it holds a readable run."""
+    try:
+        recorded = recorded_settings(run.read_config_json()) if run.exists() else {}
+    except UserError:
+        return spec  # run_state reports it
+    return replace(spec, **{name: value for name, value in recorded.items() if name not in named})
 
 
 def steps_done(run: Run) -> int:
@@ -379,7 +154,7 @@ def steps_left(run: Run) -> int:
     """Env steps this run still has to train."""
     if run.state == "done" or run.state == "conflict":
         return 0
-    return run.config.timesteps - (steps_done(run) if run.state == "resume" else 0)
+    return run.spec.timesteps - (steps_done(run) if run.state == "resume" else 0)
 
 
 def _duration(seconds: float) -> str:
@@ -391,25 +166,26 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 86400:.1f} days"
 
 
-def print_plan(runs: Sequence[Run], grid: Grid, jobs: int, settings: dict[str, Any]) -> None:
+def print_plan(runs: Sequence[Run], grid: Grid, jobs: int) -> None:
     """The ``--dry-run`` output: one line per run with its state, then counts, env steps and the wall time
-    estimated from :data:`THROUGHPUT` for the runs' ``settings`` with ``jobs`` trainings in parallel (one core
-    each)."""
+    estimated from :data:`THROUGHPUT` for the grid's preset and run settings with ``jobs`` trainings in parallel
+    (one core each)."""
     for run in runs:
         print(f"{run.state:8} {run.name}" + (f"  ({run.problem})" if run.problem else ""))
     counts = {state: sum(run.state == state for run in runs) for state in ("new", "resume", "done", "conflict")}
     left = sum(steps_left(run) for run in runs)
     print(f"{len(runs)} runs: " + ", ".join(f"{count} {state}" for state, count in counts.items()))
-    print(f"env steps: {len(runs) * grid.timesteps} in all, {left} left to train")
+    print(f"env steps: {sum(run.spec.timesteps for run in runs)} in all, {left} left to train")
+    settings, preset = new_run_settings(grid.settings), grid.runs[0].preset
     backend, dtype = settings["backend"], settings["matmul_dtype"]
-    rate = THROUGHPUT.get(grid.preset, {}).get((backend, dtype))
+    rate = THROUGHPUT.get(preset, {}).get((backend, dtype))
     parallel = max(1, min(jobs, sum(steps_left(run) > 0 for run in runs)))
     if rate is None:
-        print(f"no measured throughput for preset {grid.preset!r} on {backend} ({dtype}): no wall-time estimate")
+        print(f"no measured throughput for preset {preset!r} on {backend} ({dtype}): no wall-time estimate")
     else:
         seconds = left / (rate * parallel)
         print(
-            f"estimated wall time: {_duration(seconds)} at {rate:g} env steps/s per run (preset {grid.preset}, "
+            f"estimated wall time: {_duration(seconds)} at {rate:g} env steps/s per run (preset {preset}, "
             f"{backend}, {dtype} products, one quiet CPU thread each), {parallel} parallel jobs"
         )
 
@@ -432,17 +208,11 @@ def _die_with_parent() -> Callable[[], None] | None:
     return lambda: prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
 
 
-def settings_flags(settings: dict[str, str]) -> list[str]:
-    """The ``ppb train`` flags that give a run ``settings`` (``{"backend": "sbx"}`` -> ``--backend sbx``)."""
-    return [part for name, value in settings.items() for part in (f"--{name.replace('_', '-')}", value)]
-
-
 def start_training(run: Run, device: str, threads: int) -> subprocess.Popen:
-    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads and its settings,
+    """Start ``python -m baselines.commands.train`` for ``run`` with ``threads`` CPU threads,
     appending its stdout and stderr to ``run.log``; the training gets SIGKILL if this process dies."""
     command = [sys.executable, "-m", "baselines.commands.train", *run.train_args()]
     command += ["--device", device, "--torch-threads", str(threads), "--no-progress"]
-    command += settings_flags(run.settings)
     run.log.parent.mkdir(parents=True, exist_ok=True)
     with open(run.log, "a", encoding="utf-8") as log:
         log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} sweep: {' '.join(command)}\n")
@@ -523,12 +293,10 @@ def _ray_trial(config: dict[str, Any]) -> dict[str, int]:
     The state is decided here, when the trial starts, so that a trial retried after its worker died resumes
     from the run's last checkpoint. A training that exits with an error is reported, not retried (it would fail
     again); one killed by a signal raises, so that Tune retries it."""
-    from baselines.rundir import RunConfig
-
     trial = config["trial"]
     path = Path(trial["path"])
-    wanted = RunConfig.from_json(trial["config"])
-    run = Run(path, wanted, *run_state(path, wanted, trial["settings"]), settings=trial["settings"])
+    wanted = RunSpec.from_json(trial["spec"])
+    run = Run(path, wanted, *run_state(path, wanted))
     if run.state == "done":
         return {"returncode": 0}
     if run.state == "conflict":
@@ -562,10 +330,9 @@ def run_ray(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: 
     trials = [
         {
             "path": str(run.path),
-            "config": run.config.to_json(),
+            "spec": {**run.spec.to_json(), **run.spec.settings},
             "device": args.device,
             "threads": threads,
-            "settings": run.settings,
         }
         for run in todo
     ]
@@ -608,7 +375,7 @@ def run_ray(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: 
 
 def _trial_name(trial: Any) -> str:
     """Tune's directory name of a trial: its run's path below the sweep's root."""
-    config = trial.config["trial"]["config"]
+    config = trial.config["trial"]["spec"]
     return f"{config['env_id']}_{config['strategy']}_d{config['distance_threshold']:g}_seed{config['seed']}"
 
 
@@ -619,7 +386,7 @@ def _watch(progress: Progress, stop: threading.Event, started: float | None = No
     while not stop.wait(POLL_S):
         finished = running = 0
         for run in progress.todo:
-            if run_state(run.path, run.config)[0] == "done":
+            if run_state(run.path, run.spec)[0] == "done":
                 finished += 1
             elif run.log.exists() and run.log.stat().st_mtime >= started:
                 running += 1
@@ -641,40 +408,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     grid.add_argument(
         "--thresholds", help="comma-separated success distance thresholds in m (default: each task's own)"
     )
-    grid.add_argument("--preset", help=f"hyperparameter preset (default {train.DEFAULTS['preset']})")
-    grid.add_argument("--timesteps", type=positive_int, help="env steps of each run")
-    grid.add_argument("--eval-freq", type=positive_int, help="env steps between evaluations (default 1000)")
-    grid.add_argument("--eval-episodes", type=positive_int, help="episodes per evaluation (default 20)")
-    grid.add_argument("--n-envs", type=positive_int, help="parallel training envs per run (default 1)")
-    grid.add_argument(
-        "--rotation-threshold",
-        type=positive_float,
-        help="success rotation threshold in rad of the orientation tasks (default: each task's)",
-    )
-    grid.add_argument(
-        "--plugin", action="append", dest="plugins", metavar="MODULE_OR_FILE", help="strategy plugin (repeatable)"
-    )
+    add_run_arguments(grid, FIELDS - set(AXES.values()))
     parser.add_argument("--out", required=True, help="root directory of the run directories")
     parser.add_argument(
         "--dry-run", action="store_true", help="print the runs, their states and the cost; train none"
-    )
-    parser.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        help=f"training backend of the runs, passed to ppb train (default: ppb train's, {DEFAULT_BACKEND}; a run "
-        "already trained with another backend fails)",
-    )
-    parser.add_argument(
-        "--matmul-dtype",
-        choices=MATMUL_DTYPES,
-        help="matrix-product dtype of the gradient steps, passed to ppb train (default: ppb train's, float32; a "
-        "run already trained with another dtype fails)",
-    )
-    parser.add_argument(
-        "--network-init",
-        choices=NETWORK_INITS,
-        help=f"network initialisation of the runs, passed to ppb train (default: ppb train's, "
-        f"{DEFAULT_NETWORK_INIT}; a run already trained with another fails)",
     )
     add_executor_arguments(parser)
 
@@ -715,7 +452,7 @@ def grid_values(args: argparse.Namespace) -> dict[str, Any]:
     """The grid file's keys (if any) overridden by the flags that were given."""
     values = load_grid_file(args.grid) if args.grid else {}
     for key in GRID_KEYS:
-        if getattr(args, key) is not None:
+        if getattr(args, key, None) is not None:
             values[key] = getattr(args, key)
     return values
 
@@ -736,9 +473,9 @@ def _sweep(args: argparse.Namespace) -> int:
     grid = load_grid(grid_values(args))
     check_executor(args, training=not args.dry_run)
     out = Path(args.out)
-    runs = plan(grid, out, train_settings(args))
+    runs = plan(grid, out)
     if args.dry_run:
-        print_plan(runs, grid, jobs_at_once(args), new_run_settings(train_settings(args)))
+        print_plan(runs, grid, jobs_at_once(args))
         return 0
     failed = {run.path: run.problem for run in runs if run.state == "conflict"}
     todo = [run for run in runs if run.state in ("new", "resume")]
@@ -764,11 +501,6 @@ def train_runs(todo: Sequence[Run], args: argparse.Namespace, out: Path, progres
     if args.executor == "ray":
         return run_ray(todo, args, out, progress)
     return run_local(todo, jobs_at_once(args), args.device, progress)
-
-
-def train_settings(args: argparse.Namespace) -> dict[str, str]:
-    """The run settings given to the sweep (:mod:`baselines.run_settings`), which every run must have."""
-    return {name: getattr(args, name) for name in SETTINGS if getattr(args, name) is not None}
 
 
 def jobs_at_once(args: argparse.Namespace) -> int:

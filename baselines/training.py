@@ -421,8 +421,8 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     if timesteps is not None:
         if timesteps % config.n_envs:
             raise UserError(f"--timesteps must be a multiple of the run's --n-envs ({config.n_envs})")
-        config = RunConfig.from_json({**config.to_json(), "timesteps": timesteps})
-    metrics = run.read_metrics() if run.metrics_json.exists() else {"complete": False, "evaluations": []}
+        config = config.with_timesteps(timesteps)
+    metrics = run.read_metrics(missing_ok=True)
     if metrics["complete"] and metrics["evaluations"][-1]["timesteps"] == config.timesteps:
         _say(f"the run in {run.path} is already complete at step {config.timesteps}; --timesteps N extends it")
         return config

@@ -205,7 +205,7 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     assert _add(board, str(first.path), str(again.path)) == 2
     assert "config.seed: the runs repeat seeds [0, 0]" in capsys.readouterr().err
 
-    spec = {"env_id": "PandaReach-v0", "strategy": "future", "preset": "small", "distance_threshold": 0.05,
+    spec = {"envs": "PandaReach-v0", "strategies": "future", "preset": "small", "thresholds": 0.05,
             "seeds": [0, 1], "timesteps": 400, "eval_freq": 200, "eval_episodes": 5}  # fmt: skip
     (board / "specs" / "reach.json").write_text(json.dumps(spec))
     assert _add(board, str(first.path), "--spec", "reach") == 2
@@ -217,10 +217,11 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     (board / "specs" / "reach_sb3.json").write_text(json.dumps({**spec, "eval_episodes": 3, "backend": "sb3"}))
     assert _add(board, str(_copy(trained, "seed0", tmp_path / "sb3").path), "--spec", "reach_sb3") == 2
     assert "provenance.backend 'sbx' (spec: 'sb3')" in capsys.readouterr().err
-    run = leaderboard._spec_run(leaderboard.load_spec(board, "reach_sb3")[1], 0, tmp_path / "run")
-    assert run.settings["backend"] == "sb3" and run.state == "new"
+    run = leaderboard._spec_run(leaderboard.load_spec(board, "reach_sb3")[1].runs[0], tmp_path / "run")
+    assert run.spec.backend == "sb3" and run.state == "new"
     for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
-                         ({"preset": "huge"}, "unknown preset"),
+                         ({"preset": "huge"}, "unknown preset"), ({"typo": 1}, "unknown keys ['typo']"),
+                         ({"thresholds": [0.05, 0.02]}, "names 2 configurations; a spec is one entry"),
                          ({"backend": "tf"}, "backend: unknown value 'tf'"),
                          ({"backend": "sb3", "network_init": "flax"}, "'flax' is an sbx option")):  # fmt: skip
         (board / "specs" / "bad.json").write_text(json.dumps({**spec, **bad}))
@@ -234,7 +235,7 @@ COMMITTED_SPECS = sorted((Path(__file__).resolve().parents[1] / "leaderboard" / 
 @pytest.mark.parametrize("path", COMMITTED_SPECS, ids=[path.stem for path in COMMITTED_SPECS])
 def test_every_committed_spec_is_valid(path: Path) -> None:
     name, spec = leaderboard.load_spec(path.parents[1], path.stem)
-    assert name == path.stem and spec["seeds"]
+    assert name == path.stem and len(spec.runs) == len(spec.seeds) > 0
 
 
 @pytest.mark.slow
@@ -243,7 +244,7 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
 ) -> None:
     board = tmp_path / "board"
     (board / "specs").mkdir(parents=True)
-    spec = {"env_id": "PandaReach-v0", "strategy": "future", "preset": "small", "distance_threshold": 0.05,
+    spec = {"envs": "PandaReach-v0", "strategies": "future", "preset": "small", "thresholds": 0.05,
             "seeds": [0, 1], "timesteps": 400, "eval_freq": 200, "eval_episodes": 3}  # fmt: skip
     (board / "specs" / "reach.json").write_text(json.dumps(spec))
     (board / "specs" / "reach_bf16.json").write_text(json.dumps({**spec, "matmul_dtype": "bfloat16"}))
@@ -265,11 +266,11 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
     assert "| sbx-bfloat16 |" in readme and "| sbx |" in readme
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
-    loaded = leaderboard.load_spec(board, "reach_bf16")[1]
-    flags = sweep.settings_flags(leaderboard._spec_run(loaded, 0, tmp_path / "run").settings)
+    loaded = leaderboard.load_spec(board, "reach_bf16")[1].runs[0]
+    flags = leaderboard._spec_run(loaded, tmp_path / "run").train_args()
     assert flags[flags.index("--matmul-dtype") + 1] == "bfloat16"
-    with pytest.raises(UserError, match="matmul_dtype 'float32' \\(spec: 'bfloat16'\\)"):
-        leaderboard._run_state(float32, loaded, 0)  # a float32 run is never reused for a bfloat16 spec
+    with pytest.raises(UserError, match="matmul_dtype='float32', not 'bfloat16'"):
+        leaderboard._spec_run(loaded, float32.path)  # a float32 run is never reused for a bfloat16 spec
     (board / "specs" / "bad.json").write_text(json.dumps({**spec, "matmul_dtype": "float16"}))
     with pytest.raises(UserError, match="matmul_dtype: unknown value 'float16'"):
         leaderboard.load_spec(board, "bad")
@@ -611,7 +612,7 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
     plugin.write_text(PLUGIN)
     board = tmp_path / "board"
     (board / "specs").mkdir(parents=True)
-    spec = {"env_id": "PandaReach-v0", "strategy": "final_test", "preset": "small", "distance_threshold": 0.05,
+    spec = {"envs": "PandaReach-v0", "strategies": "final_test", "preset": "small", "thresholds": 0.05,
             "seeds": [0, 1], "timesteps": 1100, "eval_freq": 550, "eval_episodes": 2,
             "plugins": [str(plugin)]}  # fmt: skip
     (board / "specs" / "reach_final.json").write_text(json.dumps(spec))
@@ -664,7 +665,7 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
 
     (board / "specs" / "reach_final.json").write_text(json.dumps({**spec, "eval_episodes": 3}))
     assert leaderboard.main(argv) == 2  # a run of another protocol is never reused
-    assert "eval_episodes 2 (spec: 3)" in capsys.readouterr().err
+    assert "eval_episodes=2, not 3" in capsys.readouterr().err
 
 
 def _reach_specs(tmp_path: Path, **specs: dict) -> Path:
@@ -672,7 +673,7 @@ def _reach_specs(tmp_path: Path, **specs: dict) -> Path:
     common ones."""
     board = tmp_path / "board"
     (board / "specs").mkdir(parents=True)
-    base = {"env_id": "PandaReach-v0", "strategy": "future", "preset": "small", "distance_threshold": 0.05,
+    base = {"envs": "PandaReach-v0", "strategies": "future", "preset": "small", "thresholds": 0.05,
             "timesteps": 1100}  # fmt: skip
     for name, fields in specs.items():
         (board / "specs" / f"{name}.json").write_text(json.dumps({**base, **fields}))
@@ -764,14 +765,14 @@ def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
     captured = capsys.readouterr()
     assert "] reproduce: 0 done, 1 running, 0 failed, 2 pending" in captured.out  # its progress, named for it
     assert "training failed for " + str(tmp_path / "runs" / "a" / "seed1") in captured.err
-    assert [(run.path.parent.name, run.config.seed, run.state) for run in started] == [
+    assert [(run.path.parent.name, run.spec.seed, run.state) for run in started] == [
         ("a", 0, "new"),
         ("b", 0, "new"),
         ("a", 1, "new"),
     ]
-    assert started[0].settings == {"backend": "sbx", "matmul_dtype": "bfloat16", "network_init": "torch"}
-    assert started[1].settings == {"backend": "sb3", "matmul_dtype": "float32", "network_init": "torch"}
-    flags = started[1].train_args() + sweep.settings_flags(started[1].settings)
+    assert started[0].spec.settings == {"backend": "sbx", "matmul_dtype": "bfloat16", "network_init": "torch"}
+    assert started[1].spec.settings == {"backend": "sb3", "matmul_dtype": "float32", "network_init": "torch"}
+    flags = started[1].train_args()
     assert flags[flags.index("--backend") + 1] == "sb3" and flags[flags.index("--seed") + 1] == "0"
 
 
@@ -786,7 +787,7 @@ def test_reproduce_trains_only_the_seeds_asked_for_and_with_the_ray_executor_on_
 
     def fake_executor(name: str):
         def train(todo: list, *args: object) -> dict:
-            calls.append((name, [(run.path.parent.name, run.config.seed) for run in todo], args))
+            calls.append((name, [(run.path.parent.name, run.spec.seed) for run in todo], args))
             return {todo[0].path: "exit code 1, log x"}  # stop before adding anything
 
         return train

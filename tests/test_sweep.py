@@ -3,6 +3,7 @@ and resume, locally and (if Ray is installed) with Ray Tune."""
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
 import json
 import os
@@ -15,8 +16,12 @@ from types import SimpleNamespace
 
 import pytest
 
-from baselines import sweep
+from baselines import leaderboard, sweep
+from baselines.commands import train
 from baselines.errors import UserError
+from baselines.grid import load_grid
+from baselines.provenance import dynamics
+from baselines.run_spec import FIELDS, RunSpec, run_flags
 from baselines.rundir import RunDir
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,7 +89,8 @@ def test_parse_seeds():
     assert sweep.parse_seeds("0,3,5") == (0, 3, 5)
     assert sweep.parse_seeds("0-1,7") == (0, 1, 7)
     assert sweep.parse_seeds([2, 4]) == (2, 4)
-    for bad in ("", "a", "3-1", "0,0", "-1", "0-", [1.5], [True]):
+    assert sweep.parse_seeds(3) == (3,)
+    for bad in ("", "a", "3-1", "0,0", "-1", "0-", [1.5], [True], True, -1):
         with pytest.raises(UserError, match="bad seed list"):
             sweep.parse_seeds(bad)
 
@@ -96,7 +102,8 @@ def test_parse_seeds():
         (["--strategies", "future,nope"], "unknown HER strategy 'nope'"),
         (["--preset", "huge"], "unknown preset 'huge'"),
         (["--seeds", "5-2"], "range '5-2' is empty"),
-        (["--thresholds", "0.05,-1"], "bad thresholds"),
+        (["--thresholds", "0.05,-1"], "distance_threshold must be positive and finite, got -1.0"),
+        (["--thresholds", "0.05,x"], "bad thresholds '0.05,x'"),
         (["--plugin", "missing_plugin.py"], "strategy plugin file not found"),
         (["--grid", "no_such_grid.json"], "no grid file no_such_grid.json"),
     ],
@@ -114,7 +121,42 @@ def test_grid_file_keys_are_checked(tmp_path, capsys):
     assert "unknown keys ['seed']" in capsys.readouterr().err
     grid.write_text(json.dumps({"envs": ["PandaReach-v0"], "strategies": "future"}))
     assert sweep.main(["--grid", str(grid), "--out", str(tmp_path), "--dry-run"]) == 2
-    assert "needs --seeds, --timesteps" in capsys.readouterr().err
+    assert "needs seeds, timesteps (flags --seeds, --timesteps)" in capsys.readouterr().err
+    with pytest.raises(UserError, match=r"unknown keys \['env_id'\] \(env_id is now envs"):  # an old spec's key
+        load_grid({"env_id": "PandaReach-v0", "strategies": "future", "seeds": 0, "timesteps": 100})
+
+
+GRID = {"envs": "PandaReach-v0", "strategies": "future", "seeds": "0-1", "preset": "small", "eval_freq": 100}
+
+
+def test_per_threshold_budgets_expand_to_each_runs_own_and_must_cover_every_threshold():
+    grid = load_grid({**GRID, "thresholds": [0.02, 0.002], "timesteps": {"0.02": 200, "0.002": 600, "0.5": 9}})
+    assert [(run.seed, run.distance_threshold, run.timesteps) for run in grid.runs] == [
+        (0, 0.02, 200), (0, 0.002, 600), (1, 0.02, 200), (1, 0.002, 600)
+    ]  # fmt: skip
+    with pytest.raises(UserError, match="timesteps: no budget for threshold 0.002"):
+        load_grid({**GRID, "thresholds": "0.02,0.002", "timesteps": {"0.02": 200}})
+    with pytest.raises(UserError, match="timesteps: no budget for threshold 0.05"):  # the task's own threshold
+        load_grid({**GRID, "timesteps": {"0.02": 200}})
+    with pytest.raises(UserError, match="timesteps must be a positive integer, got 0"):
+        load_grid({**GRID, "thresholds": 0.02, "timesteps": {"0.02": 0}})
+
+
+def test_a_spec_a_grid_row_and_train_flags_give_the_same_run_spec(tmp_path):
+    """The three ways a run is asked for make one RunSpec: a leaderboard spec's seed, the grid row of the same
+    values, and the ``ppb train`` flags a sweep gives that row."""
+    values = {**GRID, "thresholds": 0.02, "timesteps": 400, "eval_freq": 120, "rotation_threshold": None}
+    (tmp_path / "specs").mkdir()
+    (tmp_path / "specs" / "reach.json").write_text(json.dumps({**values, "matmul_dtype": "bfloat16"}))
+    _, spec = leaderboard.load_spec(tmp_path, "reach")
+    row = load_grid({**values, "matmul_dtype": "bfloat16"}).runs[1]
+    parser = argparse.ArgumentParser()
+    train.add_arguments(parser)
+    args = parser.parse_args(run_flags(row) + ["--out", "unused"])
+    from_flags = RunSpec.build(**{name: getattr(args, name) for name in FIELDS})
+    assert spec.runs[1] == row == from_flags
+    assert row.eval_freq == 150 and row.seed == 1 and row.matmul_dtype == "bfloat16"  # whole episodes of 50
+    assert RunSpec.from_json({**row.to_json(), **row.settings}) == row  # what config.json records reads back
 
 
 def test_thresholds_default_to_each_tasks_own(tmp_path, capsys):
@@ -143,9 +185,9 @@ def fake_run(path: Path, seed: int, timesteps: int, complete: bool) -> None:
     """A run directory of the TINY grid with hand-made evaluations every 100 steps up to ``timesteps``."""
     values = {"envs": "PandaReach-v0", "strategies": "future", "seeds": [seed], "thresholds": [0.05]}
     grid = sweep.load_grid({**values, "preset": "small", "timesteps": 200, "eval_freq": 100, "eval_episodes": 2})
-    config = sweep.run_config(grid, "PandaReach-v0", "future", 0.05, seed)
+    (config,) = grid.runs
     run = RunDir(path)
-    run.write_config(config, {})
+    run.write_config(config, dynamics("PandaReach-v0"))
     rows = [
         {"timesteps": t, "success_rate": 0.0, "final_success_rate": 0.0, "mean_return": -50.0, "episodes": 2,
          "wall_time_s": 1.0}

@@ -13,106 +13,36 @@ from __future__ import annotations
 
 import argparse
 import functools
-import math
 import shlex
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from baselines.allocator import MALLOC_CHOICES, apply_malloc
 from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
-from baselines.run_settings import (
-    BACKENDS,
-    DEFAULT_BACKEND,
-    DEFAULT_NETWORK_INIT,
-    MATMUL_DTYPES,
-    NETWORK_INITS,
-    SETTINGS,
-    new_run_settings,
-    recorded_settings,
-)
-from panda_precision_bench.arguments import positive_float, positive_int
+from baselines.run_settings import recorded_settings
+from baselines.run_spec import FIELDS, RunSpec, absolute_plugin, add_run_arguments
+from panda_precision_bench.arguments import positive_int
 
 if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
-    from baselines.rundir import RunConfig, RunDir
+    from baselines.rundir import RunDir
 
 __all__ = ["HELP", "add_arguments", "main", "register", "run"]
 
 HELP = "train a TQC + HER agent (checkpoints, evaluation, --resume)"
 
-#: Defaults of the run-defining flags, used for new runs; with --resume these flags default to the run's values.
-DEFAULTS = {
-    "strategy": "next_future",
-    "preset": "small",
-    "seed": 0,
-    "eval_freq": 1000,
-    "eval_episodes": 20,
-    "n_envs": 1,
-}
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``train`` flags to ``parser``."""
-    parser.add_argument("--env", dest="env_id", help="task id, e.g. PandaReach-v0 (required for a new run)")
-    parser.add_argument("--strategy", help=f"registered HER strategy (default {DEFAULTS['strategy']})")
-    parser.add_argument(
-        "--preset",
-        help=f"preset of baselines/presets.py: paper, small, push_cpu (default: {DEFAULTS['preset']})",
-    )
-    parser.add_argument(
-        "--distance-threshold", type=positive_float, help="success distance threshold in m (default: the task's)"
-    )
-    parser.add_argument(
-        "--rotation-threshold", type=positive_float, help="success rotation threshold in rad (default: the task's)"
-    )
-    parser.add_argument("--seed", type=int, help=f"random seed (default {DEFAULTS['seed']})")
-    parser.add_argument("--timesteps", type=positive_int, help="total env steps (required for a new run)")
+    """Add the ``train`` flags to ``parser``: one per RunSpec field (with --resume each defaults to the run's
+    value), then where and how to train."""
+    add_run_arguments(parser, FIELDS)
     parser.add_argument("--out", required=True, help="run directory")
-    parser.add_argument(
-        "--eval-freq",
-        type=positive_int,
-        help=f"env steps between evaluations and checkpoints, rounded up to whole episodes of all envs "
-        f"(default {DEFAULTS['eval_freq']})",
-    )
-    parser.add_argument(
-        "--eval-episodes", type=positive_int, help=f"episodes per evaluation (default {DEFAULTS['eval_episodes']})"
-    )
-    parser.add_argument(
-        "--n-envs", type=positive_int, help=f"parallel training envs (default {DEFAULTS['n_envs']})"
-    )
-    parser.add_argument(
-        "--plugin",
-        action="append",
-        dest="plugins",
-        metavar="MODULE_OR_FILE",
-        help="module name or .py file registering extra HER strategies (repeatable)",
-    )
     parser.add_argument(
         "--resume",
         action="store_true",
         help="continue the run in --out from its last checkpoint (run flags default to the run's; "
         "--timesteps may extend it)",
-    )
-    parser.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        help=f"training backend of a new run: sbx (Jax, sbx.TQC) or sb3 (PyTorch, sb3_contrib.TQC, the paper's "
-        f"reference); default {DEFAULT_BACKEND}; with --resume the run's own",
-    )
-    parser.add_argument(
-        "--matmul-dtype",
-        choices=MATMUL_DTYPES,
-        help="matrix-product precision of a new run's gradient steps: float32 (default) or bfloat16 (mixed "
-        "precision, float32 weights and losses; either backend); with --resume the run's own",
-    )
-    parser.add_argument(
-        "--network-init",
-        choices=NETWORK_INITS,
-        help=f"initialisation of a new run's networks: torch (PyTorch's nn.Linear, what sb3 uses) or flax (sbx "
-        f"only: flax's nn.Dense, LeCun-normal kernels and zero biases); default {DEFAULT_NETWORK_INIT}; with "
-        "--resume the run's own",
     )
     parser.add_argument(
         "--device",
@@ -136,65 +66,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _new_config(args: argparse.Namespace) -> RunConfig:
-    """The RunConfig of a new run from the flags, validated; :class:`UserError` for a bad combination."""
-    from baselines.envs import task_spec, threshold_kwargs
-    from baselines.presets import get_preset
-    from baselines.rundir import RunConfig
-    from baselines.strategies import get_strategy, load_plugins
-
+def _new_spec(args: argparse.Namespace) -> RunSpec:
+    """The RunSpec of a new run from the flags, validated; :class:`UserError` for a bad combination."""
     if args.env_id is None or args.timesteps is None:
         raise UserError("a new run needs --env and --timesteps (or pass --resume to continue the run in --out)")
-    values = {
-        key: default if getattr(args, key) is None else getattr(args, key) for key, default in DEFAULTS.items()
-    }
-    plugins = tuple(args.plugins or ())
-    try:
-        load_plugins(plugins)
-        get_strategy(values["strategy"])
-        get_preset(values["preset"])
-    except ValueError as error:
-        raise UserError(str(error)) from None
-    spec = task_spec(args.env_id)
-    distance = spec.distance_threshold if args.distance_threshold is None else args.distance_threshold
-    rotation = spec.rotation_threshold if args.rotation_threshold is None else args.rotation_threshold
-    threshold_kwargs(args.env_id, distance, rotation)
-    if args.timesteps % values["n_envs"]:
-        raise UserError(f"--timesteps ({args.timesteps}) must be a multiple of --n-envs ({values['n_envs']})")
-    episode_steps = values["n_envs"] * spec.max_episode_steps
-    eval_freq = math.ceil(values["eval_freq"] / episode_steps) * episode_steps
-    if eval_freq != values["eval_freq"]:
-        print(f"note: --eval-freq rounded up to {eval_freq} (whole episodes of all envs)", file=sys.stderr)
-    return RunConfig(
-        env_id=args.env_id,
-        strategy=values["strategy"],
-        preset=values["preset"],
-        distance_threshold=distance,
-        rotation_threshold=rotation,
-        seed=values["seed"],
-        timesteps=args.timesteps,
-        eval_freq=eval_freq,
-        eval_episodes=values["eval_episodes"],
-        n_envs=values["n_envs"],
-        plugins=tuple(_absolute(plugin) for plugin in plugins),
-    )
-
-
-def _absolute(plugin: str) -> str:
-    """Plugin files are recorded with absolute paths, so the run can be resumed or evaluated from anywhere."""
-    return str(Path(plugin).resolve()) if plugin.endswith(".py") else plugin
+    return RunSpec.build(**{name: getattr(args, name) for name in FIELDS})
 
 
 def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
-    """With --resume, run-defining flags may only repeat the run's values."""
-    config = {**run_dir.read_config().to_json(), **recorded_settings(run_dir.read_config_json())}
-    keys = (*DEFAULTS, "env_id", "distance_threshold", "rotation_threshold", *SETTINGS)
-    given = {key: getattr(args, key) for key in keys}
+    """With --resume, run-defining flags may only repeat the run's values (``--timesteps`` may change)."""
+    have = run_dir.read_config()
+    given = {name: getattr(args, name) for name in FIELDS - {"timesteps"}}
     if args.plugins:
-        given["plugins"] = [_absolute(plugin) for plugin in args.plugins]
-    for key, value in given.items():
-        if value is not None and value != config[key]:
-            raise UserError(f"--resume: the run in {run_dir.path} has {key}={config[key]!r}, not {value!r}")
+        given["plugins"] = tuple(absolute_plugin(plugin) for plugin in args.plugins)
+    for name, value in given.items():
+        if value is not None and value != getattr(have, name):
+            raise UserError(
+                f"--resume: the run in {run_dir.path} has {name}={getattr(have, name)!r}, not {value!r}"
+            )
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -205,10 +94,10 @@ def _train(args: argparse.Namespace) -> int:
         if not run_dir.exists():
             raise UserError(f"--resume: {run_dir.path} holds no run (no config.json)")
         _check_resume_flags(args, run_dir)
-        settings = recorded_settings(run_dir.read_config_json())
+        backend = recorded_settings(run_dir.read_config_json())["backend"]
     else:
-        settings = new_run_settings(vars(args))
-    backend = settings["backend"]
+        spec = _new_spec(args)
+        backend = spec.backend
 
     import torch
 
@@ -223,14 +112,8 @@ def _train(args: argparse.Namespace) -> int:
         if args.resume:
             config = training.resume(run_dir, args.timesteps, args.device, progress=not args.no_progress)
         else:
-            config = _new_config(args)
-            training.start(
-                config,
-                run_dir,
-                args.device,
-                progress=not args.no_progress,
-                settings=settings,
-            )
+            config = spec
+            training.start(spec, run_dir, args.device, progress=not args.no_progress, settings=spec.settings)
     except KeyboardInterrupt as interrupt:  # Ctrl-C: report on a line of its own, then exit as SIGINT would
         step = interrupt.step if isinstance(interrupt, training.Interrupted) else None
         print(_interrupted_report(args.out, run_dir, step), file=sys.stderr)
