@@ -16,7 +16,7 @@ from baselines.evaluation import EvalResult  # noqa: E402
 from baselines.metrics import LearningCurve, mean_std_curve  # noqa: E402
 from baselines.rundir import RunDir  # noqa: E402
 
-__all__ = ["plot_curve_panel", "plot_learning_curves", "plot_precision_curve", "seeds_label"]
+__all__ = ["plot_curve_panel", "plot_learning_curves", "plot_precision_curve", "save_figure", "seeds_label"]
 
 
 def seeds_label(count: int) -> str:
@@ -44,7 +44,7 @@ def _draw_curves(axis, lines: dict[str, Sequence[LearningCurve]], title: str, yl
     axis.legend(loc="lower right", fontsize="small")
 
 
-def _save(figure, out: Path, description: str | None = None) -> None:
+def save_figure(figure, out: Path, description: str | None = None) -> None:
     """Write ``figure`` as a PNG; ``description`` goes into its ``Description`` text chunk (the leaderboard
     writes there a digest of the data a figure shows, which ``verify`` checks)."""
     figure.tight_layout()
@@ -91,7 +91,7 @@ def plot_learning_curves(runs: Sequence[RunDir], out: Path, metric: str = "succe
         presets = ", ".join(sorted({preset for _, preset, _ in groups}))
         title = f"{env_id} at {_thresholds(distance, rotation)} [preset {presets}]"
         _draw_curves(axis, lines, title, metric.replace("_", " "))
-    _save(figure, out)
+    save_figure(figure, out)
 
 
 def plot_curve_panel(
@@ -102,10 +102,10 @@ def plot_curve_panel(
     description: str | None = None,
 ) -> None:
     """One panel: per label, the seed mean of its learning curves with a band of one (population) standard
-    deviation; ``description`` as :func:`_save` takes it."""
+    deviation; ``description`` as :func:`save_figure` takes it."""
     figure, axis = plt.subplots(figsize=(6, 4.2))
     _draw_curves(axis, lines, title, ylabel)
-    _save(figure, out, description)
+    save_figure(figure, out, description)
 
 
 def plot_precision_curve(curve: Sequence[tuple[float, EvalResult]], title: str, out: Path) -> None:
@@ -124,4 +124,4 @@ def plot_precision_curve(curve: Sequence[tuple[float, EvalResult]], title: str, 
     axis.set_title(title, fontsize="medium")
     axis.grid(alpha=0.3, which="both")
     axis.legend(loc="lower left", fontsize="small")
-    _save(figure, out)
+    save_figure(figure, out)

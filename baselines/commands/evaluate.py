@@ -73,21 +73,18 @@ def _model(run_dir: RunDir, device: str, trusted: bool) -> tuple[Any, Path]:
     unpickled or executed. A run from before policies were kept has only SB3 model files, which are pickles
     and are loaded (with the run's plugins) only where ``trusted`` (``--trust-model-file``) says the run is
     the user's own."""
-    from baselines.kept_policy import load_policy_arrays, read_policy
     from baselines.run_settings import recorded_settings
     from baselines.strategies import load_plugins
-    from baselines.training import build_policy, load_policy
+    from baselines.training import load_policy
+    from baselines.transfer import kept_model
 
     config = run_dir.read_config()
     settings = recorded_settings(run_dir.read_config_json())
-    kept = sorted(run_dir.policies.glob("step*.npz")) if run_dir.policies.is_dir() else []
-    if kept:
-        model = build_policy(config, settings, device)
-        load_policy_arrays(model, settings["backend"], read_policy(kept[-1]))
-        model.num_timesteps = int(kept[-1].stem.removeprefix("step"))  # the step the policy was kept at
+    kept = kept_model(run_dir, device)
+    if kept is not None:
         if not run_dir.final_model.exists():
-            print(f"note: the run is not finished; evaluating its policy of {kept[-1].stem}", file=sys.stderr)
-        return model, kept[-1]
+            print(f"note: the run is not finished; evaluating its policy of {kept[1].stem}", file=sys.stderr)
+        return kept
     if not trusted:
         raise UserError(
             f"{run_dir.path} kept no policies (a run of an older ppb train): evaluating it means unpickling its "
