@@ -19,13 +19,17 @@ from baselines import leaderboard, sweep
 from baselines.commands import evaluate, train
 from baselines.errors import UserError
 from baselines.evidence import (
+    Entry,
     check_evidence,
     entry_key,
     entry_name,
     evidence_from_run,
+    read_entries,
     regroup_entries,
     write_entry,
 )
+from baselines.leaderboard import chosen
+from baselines.leaderboard.reproduce import spec_run
 from baselines.provenance import LEADERBOARD_RECORDS, git_commit
 from baselines.rundir import RunDir
 from baselines.strategies import get_strategy
@@ -217,7 +221,7 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     (board / "specs" / "reach_sb3.json").write_text(json.dumps({**spec, "eval_episodes": 3, "backend": "sb3"}))
     assert _add(board, str(_copy(trained, "seed0", tmp_path / "sb3").path), "--spec", "reach_sb3") == 2
     assert "provenance.backend 'sbx' (spec: 'sb3')" in capsys.readouterr().err
-    run = leaderboard._spec_run(leaderboard.load_spec(board, "reach_sb3")[1].runs[0], tmp_path / "run")
+    run = spec_run(leaderboard.load_spec(board, "reach_sb3")[1].runs[0], tmp_path / "run")
     assert run.spec.backend == "sb3" and run.state == "new"
     for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
                          ({"preset": "huge"}, "unknown preset"), ({"typo": 1}, "unknown keys ['typo']"),
@@ -267,10 +271,10 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
     loaded = leaderboard.load_spec(board, "reach_bf16")[1].runs[0]
-    flags = leaderboard._spec_run(loaded, tmp_path / "run").train_args()
+    flags = spec_run(loaded, tmp_path / "run").train_args()
     assert flags[flags.index("--matmul-dtype") + 1] == "bfloat16"
     with pytest.raises(UserError, match="matmul_dtype='float32', not 'bfloat16'"):
-        leaderboard._spec_run(loaded, float32.path)  # a float32 run is never reused for a bfloat16 spec
+        spec_run(loaded, float32.path)  # a float32 run is never reused for a bfloat16 spec
     (board / "specs" / "bad.json").write_text(json.dumps({**spec, "matmul_dtype": "float16"}))
     with pytest.raises(UserError, match="matmul_dtype: unknown value 'float16'"):
         leaderboard.load_spec(board, "bad")
@@ -289,9 +293,7 @@ def test_plot_puts_chosen_entries_on_one_panel_labelled_by_what_differs(
     assert len(names) == 2 and "_sbx-bfloat16_" in names[0] and "_sbx_" in names[1]
 
     drawn: dict = {}
-    from baselines import plotting
-
-    monkeypatch.setattr(plotting, "plot_curve_panel", lambda lines, title, out, ylabel: drawn.update(
+    monkeypatch.setattr(chosen, "plot_curve_panel", lambda lines, title, out, ylabel: drawn.update(
         lines=lines, title=title, out=out, ylabel=ylabel))  # fmt: skip
     out = tmp_path / "both.png"
     assert leaderboard.main(["--dir", str(board), "plot", *names, "--out", str(out)]) == 0
@@ -344,7 +346,7 @@ def test_seeds_tabulates_each_seed_of_the_chosen_entries_from_their_evidence(
             evaluation["success_rate"] = rate
         doc["evaluations"][-1]["final_success_rate"] = final
         doc["provenance"]["wall_time_s"] = 5400.0
-    edited = leaderboard.Entry(entry.name, docs, entry.spec, 0.9)
+    edited = Entry(entry.name, docs, entry.spec, 0.9)
     header, rule, *rows = seed_table([edited]).splitlines()
     assert header.startswith(
         "| strategy | seed | success, every 200 steps (200 to 400) | max success | first at 0.9 "
@@ -372,12 +374,12 @@ def test_seeds_tabulates_each_seed_of_the_chosen_entries_from_their_evidence(
         for evaluation in doc["evaluations"]:
             evaluation["timesteps"] += 1000
     with pytest.raises(UserError, match="evaluated at different steps"):
-        seed_table([entry, leaderboard.Entry("late", late, "", 0.9)])
+        seed_table([entry, Entry("late", late, "", 0.9)])
     # Entries that differ besides the strategy: each row says what tells its entry apart (the command's labels).
     bf16 = copy.deepcopy(entry.seeds)
     for doc in bf16:
         doc["provenance"]["matmul_dtype"] = "bfloat16"
-    both = [entry, leaderboard.Entry("bf16", bf16, "", 0.9)]
+    both = [entry, Entry("bf16", bf16, "", 0.9)]
     labels = leaderboard.what_differs(both)[2]
     assert labels == ["sbx", "sbx-bfloat16"]
     rows = seed_table(both, labels=labels).splitlines()[2:]
@@ -648,7 +650,7 @@ def test_reproduce_trains_a_user_strategy_and_reuses_only_identical_runs(
 
     # The entry made stale (as if trained on other dynamics): reproducing its spec on today's dynamics starts a
     # new entry beside it instead of skipping the seeds the stale one holds.
-    (entry,) = leaderboard.read_entries(board / "evidence")[0]
+    (entry,) = read_entries(board / "evidence")[0]
     stale = [{**doc, "provenance": {**doc["provenance"], "dynamics_fingerprint": "0" * 16}} for doc in entry.seeds]
     shutil.rmtree(board / "evidence" / entry.name)
     write_entry(board / "evidence", stale, entry.spec, entry.success_level, allow_dirty=True)
