@@ -11,7 +11,7 @@ machine with the same packages (rliable draws from NumPy's global generator too,
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +21,9 @@ __all__ = [
     "aggregate_iqm",
     "iqm_interval",
     "plot_performance_profiles",
+    "pooled_improvement",
+    "pooled_iqm",
+    "pooled_profiles",
     "probability_of_improvement",
 ]
 
@@ -92,6 +95,80 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> tuple[float, flo
     (ties count half), averaged over tasks, with its 95% stratified-bootstrap interval."""
     points, intervals = _interval({"pair": (np.asarray(x, float), np.asarray(y, float))}, _improvement)
     return points["pair"], *intervals["pair"]
+
+
+# -- pools of tasks with different seed counts ---------------------------------------------------------------
+# rliable's matrices need the same runs per task. A pool of comparisons with different seed counts is given
+# here as, per strategy, one array of run scores per task, and every statistic weights the tasks equally: each
+# run of a task with n runs weighs 1/n of that task. The intervals come from the same stratified bootstrap
+# as rliable's (each task's runs resampled with replacement at its own count, percentile intervals).
+Tasks = Sequence[np.ndarray]
+
+
+def task_weighted_iqm(tasks: Tasks) -> float:
+    """The interquartile mean of the runs of all ``tasks`` (arrays of run scores), each task weighing the
+    same: the mean of the middle half of the task-weighted score distribution, the runs at its quartiles
+    counting with the part of their weight inside it. With equal run counts and a run count divisible by 4
+    this is rliable's IQM."""
+    values = np.concatenate([np.asarray(task, dtype=float) for task in tasks])
+    weights = np.concatenate([np.full(len(task), 1 / (len(task) * len(tasks))) for task in tasks])
+    order = np.argsort(values, kind="stable")
+    values, weights = values[order], weights[order]
+    upper = np.cumsum(weights)
+    inside = np.clip(np.minimum(upper, 0.75) - np.maximum(upper - weights, 0.25), 0.0, None)
+    return float(np.sum(inside * values) / 0.5)
+
+
+def _task_improvement(x: Tasks, y: Tasks) -> float:
+    """P(a run of X scores higher than a run of Y on the same task), ties counting half, averaged over tasks."""
+    return float(np.mean([_improvement(np.reshape(a, (-1, 1)), np.reshape(b, (-1, 1)))[0] for a, b in zip(x, y)]))
+
+
+def _resample(tasks: Tasks, generator: np.random.Generator) -> list[np.ndarray]:
+    return [np.asarray(task)[generator.integers(0, len(task), len(task))] for task in tasks]
+
+
+def _percentiles(samples: Sequence[float]) -> tuple[float, float]:
+    low, high = np.percentile(samples, [100 * (1 - _CONFIDENCE) / 2, 100 * (1 + _CONFIDENCE) / 2])
+    return float(low), float(high)
+
+
+def pooled_iqm(scores: Mapping[str, Tasks]) -> dict[str, tuple[float, float, float]]:
+    """Per strategy, :func:`task_weighted_iqm` over its tasks' runs and its 95% stratified-bootstrap interval."""
+    found = {}
+    for name, tasks in scores.items():
+        generator = np.random.default_rng(_SEED)
+        samples = [task_weighted_iqm(_resample(tasks, generator)) for _ in range(BOOTSTRAP_REPS)]
+        found[name] = (task_weighted_iqm(tasks), *_percentiles(samples))
+    return found
+
+
+def pooled_improvement(x: Tasks, y: Tasks) -> tuple[float, float, float]:
+    """P(X > Y) over tasks whose run counts may differ (per task, X's and Y's may differ too), with its 95%
+    stratified-bootstrap interval (both sides resampled within each task)."""
+    generator = np.random.default_rng(_SEED)
+    samples = [
+        _task_improvement(_resample(x, generator), _resample(y, generator)) for _ in range(BOOTSTRAP_REPS)
+    ]
+    return (_task_improvement(x, y), *_percentiles(samples))
+
+
+def _profile(tasks: Tasks, taus: np.ndarray) -> np.ndarray:
+    return np.mean([np.mean(np.asarray(task)[:, None] > taus[None, :], axis=0) for task in tasks], axis=0)
+
+
+def pooled_profiles(
+    scores: Mapping[str, Tasks], taus: np.ndarray
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Per strategy, the task-weighted fraction of runs scoring above each of ``taus`` and its 95% bootstrap
+    band (shape ``(2, len(taus))``), in the form rliable's profile plot takes."""
+    profiles, bands = {}, {}
+    for name, tasks in scores.items():
+        generator = np.random.default_rng(_SEED)
+        samples = np.stack([_profile(_resample(tasks, generator), taus) for _ in range(BOOTSTRAP_REPS)])
+        profiles[name] = _profile(tasks, taus)
+        bands[name] = np.percentile(samples, [100 * (1 - _CONFIDENCE) / 2, 100 * (1 + _CONFIDENCE) / 2], axis=0)
+    return profiles, bands
 
 
 def plot_performance_profiles(
