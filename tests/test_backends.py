@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import leaderboard, sweep, training
+from baselines import executors, leaderboard, sweep, training
 from baselines.commands import evaluate, train
 from baselines.presets import SMALL
 from baselines.run_settings import recorded_settings
@@ -51,14 +51,14 @@ def test_a_run_without_a_recorded_backend_is_an_sb3_run(tmp_path: Path) -> None:
 
 def test_sweep_passes_the_backend_to_train(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     commands = []
-    monkeypatch.setattr(sweep.subprocess, "Popen", lambda command, **kwargs: commands.append(command))
+    monkeypatch.setattr(executors.subprocess, "Popen", lambda command, **kwargs: commands.append(command))
     parser = argparse.ArgumentParser()
     sweep.add_arguments(parser)
     grid = ["--out", "x", "--envs", "PandaReach-v0", "--strategies", "future", "--seeds", "0"]
     grid += ["--timesteps", "1000"]
     for given in (["--backend", "sbx", "--matmul-dtype", "bfloat16"], []):
         (spec,) = sweep.load_grid(sweep.grid_values(parser.parse_args([*grid, *given]))).runs
-        sweep.start_training(sweep.Run(tmp_path / "run", spec, "resume"), "cpu", 1)
+        executors.start_training(sweep.Run(tmp_path / "run", spec, "resume"), "cpu", 1)
 
     def value(command: list[str], flag: str) -> str:
         return command[command.index(flag) + 1]

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import leaderboard, sweep
+from baselines import executors, leaderboard
 from baselines.commands import evaluate, train
 from baselines.errors import UserError
 from baselines.evidence import (
@@ -568,10 +568,11 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
 
 
 @pytest.mark.slow
-def test_aggregate_keeps_one_seed_count_per_preset_and_backend(trained: Path, tmp_path: Path) -> None:
+def test_aggregate_pools_comparisons_of_different_seed_counts(trained: Path, tmp_path: Path) -> None:
     """Comparisons of one preset and backend with other seed counts (three seeds a side at one threshold, one
-    at another, as Push at 5 cm and 2 cm once had) aggregate over the count most of them share, and the
-    README names the comparison left out; they are never stacked into a ragged matrix."""
+    at another) are all pooled, each weighing the same, and the README names each with its seed counts."""
+    from baselines.statistics import task_weighted_iqm
+
     board = tmp_path / "board"
     base = [evidence_from_run(_copy(trained, f"seed{seed}", tmp_path)) for seed in range(3)]
     for strategy in ("future", "next_future"):
@@ -586,8 +587,12 @@ def test_aggregate_keeps_one_seed_count_per_preset_and_backend(trained: Path, tm
     assert leaderboard.main(["--dir", str(board), "render"]) == 0
     readme = (board / "README.md").read_text()
     (line,) = [line for line in readme.splitlines() if line.startswith("- small, sbx: ")]
-    assert line.startswith("- small, sbx: 3 seeds each of PandaReach-v0_d0.05_small_400steps_sbx_")
-    assert "; left out, other seed counts: PandaReach-v0_d0.02_small_400steps_sbx_" in line
+    assert "PandaReach-v0_d0.02_small_400steps_sbx_" in line and "(future 1, next_future 1)" in line
+    assert "PandaReach-v0_d0.05_small_400steps_sbx_" in line and "(future 3, next_future 3)" in line
+    maxima = [np.array([max(e["success_rate"] for e in doc["evaluations"]) for doc in base[:n]]) for n in (3, 1)]
+    (row,) = [r for r in readme.splitlines() if r.startswith("| small, sbx | next_future |")]
+    assert row.split(" | ")[2].startswith(f"{task_weighted_iqm(maxima):.2f} [")
+    assert row.endswith("| 0.50 [0.50, 0.50] |")  # the same runs on both sides: every pair ties
     assert (board / "figures" / "performance_profiles_small_sbx.png").exists()
 
 
@@ -756,12 +761,12 @@ def test_reproduce_runs_seed_by_seed_across_specs_with_each_specs_settings(
     )
     started = []
 
-    def run_local(todo: list, jobs: int, device: str, progress: sweep.Progress) -> dict:
+    def run_local(todo: list, jobs: int, device: str, progress: executors.Progress) -> dict:
         started.extend(todo)
         progress.update(0, 1, 0)
         return {todo[-1].path: "exit code 1, log x"}
 
-    monkeypatch.setattr(sweep, "run_local", run_local)
+    monkeypatch.setattr(executors, "run_local", run_local)
     argv = ["--dir", str(board), "reproduce", "a", "b", "--runs-root", str(tmp_path / "runs"), "--jobs", "3"]
     assert leaderboard.main(argv) == 2
     captured = capsys.readouterr()
@@ -794,9 +799,9 @@ def test_reproduce_trains_only_the_seeds_asked_for_and_with_the_ray_executor_on_
 
         return train
 
-    monkeypatch.setattr(sweep, "run_local", fake_executor("local"))
-    monkeypatch.setattr(sweep, "run_ray", fake_executor("ray"))
-    monkeypatch.setattr(sweep, "import_ray", lambda: (None, None))
+    monkeypatch.setattr(executors, "run_local", fake_executor("local"))
+    monkeypatch.setattr(executors, "run_ray", fake_executor("ray"))
+    monkeypatch.setattr(executors, "import_ray", lambda: (None, None))
     argv = ["--dir", str(board), "reproduce", "a", "b", "--runs-root", str(tmp_path / "runs")]
     assert leaderboard.main([*argv, "--seeds", "1-2", "--jobs", "2"]) == 2
     (name, trained, (jobs, device, _)) = calls.pop()

@@ -16,7 +16,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from baselines import leaderboard, sweep
+from baselines import executors, leaderboard, sweep
 from baselines.commands import train
 from baselines.errors import UserError
 from baselines.grid import load_grid
@@ -173,7 +173,7 @@ def test_paper_grid_dry_run_and_overrides(tmp_path, capsys):
     assert "160 runs: 160 new, 0 resume, 0 done, 0 conflict" in out
     assert "env steps: 160000000 in all, 160000000 left to train" in out
     # 1.6e8 steps at 3.3 steps/s (paper, sbx, float32), 2 jobs: 2.42e7 s
-    assert "estimated wall time: 280.6 days at 3.3 env steps/s per run (preset paper, sbx, float32" in out
+    assert "estimated wall time: 280.6 days at 3.3 env steps/s per run (a rough default for preset paper, sbx" in out
     assert "new      PandaFlip-v0/next_future/d0.05/seed9" in out
     flags = ["--seeds", "0", "--envs", "PandaPush-v0", "--timesteps", "5000", "--preset", "small"]
     assert sweep.main(["--grid", paper, "--out", str(tmp_path), "--dry-run", "--jobs", "1", *flags]) == 0
@@ -208,7 +208,8 @@ def test_dry_run_states(tmp_path, capsys):
     assert "new      PandaReach-v0/future/d0.05/seed3\n" in out
     assert "4 runs: 1 new, 1 resume, 1 done, 1 conflict" in out
     assert "env steps: 800 in all, 300 left to train" in out  # 200 of seed3 + 100 of seed1
-    assert "at 99.9 env steps/s per run (preset small, sbx, float32 products, one quiet CPU thread each), 2" in out
+    # seed0 trained 200 steps in 1 s, seed1 100 in 1 s: the median, not the rough default
+    assert "at 150 env steps/s per run (measured: the median of 2 trained runs of this grid" in out
     assert list(tmp_path.iterdir()) == [tmp_path / "PandaReach-v0"]  # a dry run writes nothing
 
 
@@ -220,12 +221,12 @@ def test_progress_counts_steps_against_what_is_left_and_estimates_the_time(tmp_p
     metrics = resumed / "metrics.json"
     metrics.write_text(json.dumps({"evaluations": [{"timesteps": 55000}]}))
     runs = [
-        sweep.Run(resumed, SimpleNamespace(timesteps=150000), "resume"),
-        sweep.Run(new, SimpleNamespace(timesteps=5000), "new"),
+        executors.Run(resumed, SimpleNamespace(timesteps=150000), "resume"),
+        executors.Run(new, SimpleNamespace(timesteps=5000), "new"),
     ]
     clock = iter([0.0, 100.0])
-    monkeypatch.setattr(sweep.time, "monotonic", lambda: next(clock))
-    progress = sweep.Progress(runs, done_before=0, failed_before=0)
+    monkeypatch.setattr(executors.time, "monotonic", lambda: next(clock))
+    progress = executors.Progress(runs, done_before=0, failed_before=0)
     metrics.write_text(json.dumps({"evaluations": [{"timesteps": 55000}, {"timesteps": 60000}]}))
     progress.update(0, 2, 0)
     out = capsys.readouterr().out
@@ -341,9 +342,10 @@ def test_ray_sweep_retries_a_dead_worker_from_its_checkpoint(tmp_path):
         assert_complete(run_path(tmp_path, seed), timesteps=1000)
 
 
-def test_dry_run_estimates_with_the_rate_of_the_runs_backend_and_precision(tmp_path, capsys):
+def test_dry_run_estimates_a_new_grid_with_the_rough_rate_of_its_backend_and_precision(tmp_path, capsys):
     flags = ["--out", str(tmp_path), "--dry-run", "--jobs", "1"]
     assert sweep.main([*TINY, *flags, "--backend", "sb3", "--matmul-dtype", "bfloat16"]) == 0
-    assert "at 46.8 env steps/s per run (preset small, sb3, bfloat16 products" in capsys.readouterr().out
-    assert sweep.main([*TINY, *flags]) == 0
-    assert f"at {sweep.THROUGHPUT['small']['sbx', 'float32']:g} env steps/s" in capsys.readouterr().out
+    assert (
+        "at 46.8 env steps/s per run (a rough default for preset small, sb3, bfloat16 products"
+        in capsys.readouterr().out
+    )

@@ -11,6 +11,7 @@ from baselines.board_lock import board_lock
 from baselines.commands.plot import add_figure_arguments
 from baselines.errors import UserError, run_command
 from baselines.evidence import read_entries, regroup_entries
+from baselines.executors import add_executor_arguments
 from baselines.grid import DEFAULT_LEVEL, parse_seeds
 from baselines.leaderboard.add import add_runs
 from baselines.leaderboard.chosen import chosen_entries, plot_entries, what_differs
@@ -19,7 +20,6 @@ from baselines.leaderboard.reproduce import check_reproduction, reproduce
 from baselines.leaderboard.verify import retire, verify
 from baselines.rundir import RunDir
 from baselines.seed_table import seed_table
-from baselines.sweep import add_executor_arguments
 
 __all__ = ["main"]
 

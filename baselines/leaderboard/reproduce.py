@@ -9,10 +9,11 @@ from itertools import zip_longest
 from pathlib import Path
 from typing import Any
 
-from baselines import sweep
+from baselines import executors
 from baselines.agreement import agreement, agreement_table, machine_text
 from baselines.errors import UserError
 from baselines.evidence import Entry, entry_key, evidence_from_run, read_entries
+from baselines.executors import Progress, Run
 from baselines.grid import Grid
 from baselines.leaderboard.add import add_runs
 from baselines.leaderboard.render import refuse_problems
@@ -20,7 +21,6 @@ from baselines.leaderboard.specs import load_spec, seed_spec
 from baselines.provenance import dynamics, utc_now
 from baselines.run_spec import RunSpec
 from baselines.rundir import RunDir, atomic_write_text, run_state
-from baselines.sweep import Run
 
 __all__ = ["check_reproduction", "reproduce"]
 
@@ -31,7 +31,7 @@ def _seed_dir(runs_root: Path, name: str, seed: int) -> Path:
 
 
 def spec_run(spec: RunSpec, path: Path) -> Run:
-    """The :class:`baselines.sweep.Run` that trains ``spec`` in ``path``, with the directory's state;
+    """The :class:`~baselines.executors.Run` that trains ``spec`` in ``path``, with the directory's state;
     :class:`UserError` if it holds another run (:func:`~baselines.rundir.run_state`)."""
     state, problem = run_state(path, spec)
     if state == "conflict":
@@ -65,10 +65,10 @@ def reproduce(
 
     Trainings are ordered seed by seed across specs (first seed of every spec, then the second, ...), so that
     an interrupted reproduction leaves comparable partial results for every spec. They run as ``ppb sweep``'s
-    do, with its executor flags in ``executor`` (:func:`baselines.sweep.add_executor_arguments`: here one
+    do, with its executor flags in ``executor`` (:func:`baselines.executors.add_executor_arguments`: here one
     thread each, output in ``<run dir>.log``, stopped with this process; or Ray Tune trials on a cluster), and
     the same command again resumes them."""
-    sweep.check_executor(executor)
+    executors.check_executor(executor)
     chosen = [(name, _seed_specs(name, spec, seeds)) for name, spec in (load_spec(board, n) for n in specs)]
     runs = [
         spec_run(spec, _seed_dir(runs_root, name, spec.seed))
@@ -78,8 +78,8 @@ def reproduce(
     ]
     todo = [run for run in runs if run.state != "done"]
     if todo:
-        jobs = "Ray Tune trials" if executor.executor == "ray" else f"{sweep.jobs_at_once(executor)} at a time"
-        _train(todo, f", {jobs}", executor, runs_root, sweep.Progress(todo, len(runs) - len(todo), 0, "reproduce"))
+        jobs = "Ray Tune trials" if executor.executor == "ray" else f"{executors.jobs_at_once(executor)} at a time"
+        _train(todo, f", {jobs}", executor, runs_root, Progress(todo, len(runs) - len(todo), 0, "reproduce"))
     entries, _ = read_entries(board / "evidence")
     for name, specs in chosen:
         paths = (RunDir(_seed_dir(runs_root, name, spec.seed)) for spec in specs)
@@ -101,13 +101,13 @@ def _seed_specs(name: str, spec: Grid, seeds: Sequence[int] | None) -> list[RunS
 
 
 def _train(
-    todo: Sequence[Run], how: str, executor: argparse.Namespace, runs_root: Path, progress: sweep.Progress
+    todo: Sequence[Run], how: str, executor: argparse.Namespace, runs_root: Path, progress: Progress
 ) -> None:
     """Say what is trained (and ``how``: ", 2 at a time"), and train it as ``ppb sweep`` does;
     :class:`UserError` naming the runs that failed."""
     print(f"{len(todo)} runs to train{how} (each logs to <run dir>.log):", flush=True)
     print("\n".join(f"  {run.path}" for run in todo), flush=True)
-    failed = sweep.train_runs(todo, executor, runs_root, progress)
+    failed = executors.train_runs(todo, executor, runs_root, progress)
     if failed:
         raise UserError("training failed for " + ", ".join(f"{path} ({why})" for path, why in failed.items()))
 
@@ -137,11 +137,11 @@ def check_reproduction(
     they agree with the committed evidence (:mod:`baselines.agreement`), and, with ``report``, write that
     with the machines of both sides to a Markdown file. Nothing is added to the leaderboard. True where every
     seed is within :data:`~baselines.agreement.TOLERANCE`."""
-    sweep.check_executor(executor)
+    executors.check_executor(executor)
     planned = [row for name in specs for row in _check_plan(board, name, runs_root, seeds, until)]
     todo = [run for *_, run in planned if run.state != "done"]
     if todo:
-        _train(todo, "", executor, runs_root, sweep.Progress(todo, 0, 0, label="check"))
+        _train(todo, "", executor, runs_root, Progress(todo, 0, 0, label="check"))
     ok, sections = True, []
     for name in dict.fromkeys(name for name, *_ in planned):
         agrees, section = _agreement_section(name, [row[1:] for row in planned if row[0] == name])
