@@ -2,9 +2,10 @@
 precipice"): interquartile means with stratified-bootstrap confidence intervals, the probability of
 improvement, and performance profiles.
 
-Scores are per-run numbers in [0, 1] (a run's max success, or its success at the last evaluation), arranged
-as rliable's ``(runs, tasks)`` matrices. Every interval is a 95% stratified-bootstrap interval over runs with
-:data:`BOOTSTRAP_REPS` resamples from a fixed seed, so the leaderboard's numbers are the same on every
+Scores are per-run numbers in [0, 1] (a run's max success, or its mean success over evaluations): one entry's
+or one comparison's as rliable's ``(runs, tasks)`` matrices, a pool of comparisons with different seed counts
+as one array per task (the ``pooled_*`` functions). Every interval is a 95% stratified-bootstrap interval over
+runs with :data:`BOOTSTRAP_REPS` resamples from a fixed seed, so the leaderboard's numbers are the same on every
 machine with the same packages (rliable draws from NumPy's global generator too, which is seeded here).
 """
 
@@ -18,7 +19,6 @@ import numpy as np
 
 __all__ = [
     "BOOTSTRAP_REPS",
-    "aggregate_iqm",
     "iqm_interval",
     "plot_performance_profiles",
     "pooled_improvement",
@@ -83,13 +83,6 @@ def iqm_interval(scores: np.ndarray) -> tuple[float, float, float]:
     return points["runs"], *intervals["runs"]
 
 
-def aggregate_iqm(scores: Mapping[str, np.ndarray]) -> dict[str, tuple[float, float, float]]:
-    """Per strategy, the IQM over all runs of all tasks of its ``(runs, tasks)`` score matrix, and its 95%
-    stratified-bootstrap interval (runs resampled within each task)."""
-    points, intervals = _interval(scores, _iqm)
-    return {name: (points[name], *intervals[name]) for name in scores}
-
-
 def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     """P(X > Y): the probability that a run of X (``(runs, tasks)``) scores higher than a run of Y on a task
     (ties count half), averaged over tasks, with its 95% stratified-bootstrap interval."""
@@ -121,7 +114,8 @@ def task_weighted_iqm(tasks: Tasks) -> float:
 
 def _task_improvement(x: Tasks, y: Tasks) -> float:
     """P(a run of X scores higher than a run of Y on the same task), ties counting half, averaged over tasks."""
-    return float(np.mean([_improvement(np.reshape(a, (-1, 1)), np.reshape(b, (-1, 1)))[0] for a, b in zip(x, y)]))
+    pairs = zip(x, y, strict=True)
+    return float(np.mean([_improvement(np.reshape(a, (-1, 1)), np.reshape(b, (-1, 1)))[0] for a, b in pairs]))
 
 
 def _resample(tasks: Tasks, generator: np.random.Generator) -> list[np.ndarray]:
@@ -147,9 +141,7 @@ def pooled_improvement(x: Tasks, y: Tasks) -> tuple[float, float, float]:
     """P(X > Y) over tasks whose run counts may differ (per task, X's and Y's may differ too), with its 95%
     stratified-bootstrap interval (both sides resampled within each task)."""
     generator = np.random.default_rng(_SEED)
-    samples = [
-        _task_improvement(_resample(x, generator), _resample(y, generator)) for _ in range(BOOTSTRAP_REPS)
-    ]
+    samples = [_task_improvement(_resample(x, generator), _resample(y, generator)) for _ in range(BOOTSTRAP_REPS)]
     return (_task_improvement(x, y), *_percentiles(samples))
 
 
@@ -172,21 +164,19 @@ def pooled_profiles(
 
 
 def plot_performance_profiles(
-    scores: Mapping[str, np.ndarray], out: Path, xlabel: str, description: str | None = None
+    scores: Mapping[str, Tasks], out: Path, xlabel: str, description: str | None = None
 ) -> None:
-    """Performance profiles: per strategy, the fraction of runs (over all tasks) scoring above each threshold
-    tau in [0, 1], with 95% bootstrap bands; ``description`` goes into the PNG's Description text chunk."""
+    """Performance profiles: per strategy, the task-weighted fraction of runs scoring above each threshold tau
+    in [0, 1] (:func:`pooled_profiles`), with 95% bootstrap bands; ``description`` goes into the PNG's
+    Description text chunk."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from rliable import library, plot_utils
+    from rliable import plot_utils
 
     taus = np.linspace(0.0, 1.0, 41)
-    np.random.seed(_SEED)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FutureWarning)
-        profiles, bands = library.create_performance_profile(dict(scores), taus, reps=BOOTSTRAP_REPS)
+    profiles, bands = pooled_profiles(scores, taus)
     figure, axis = plt.subplots(figsize=(6, 4.2))
     plot_utils.plot_performance_profiles(
         profiles, taus, performance_profile_cis=bands, xlabel=xlabel, ax=axis, labelsize="medium"

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
-import json
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -108,7 +107,13 @@ def new_spec_name(run: RunSpec) -> str:
     """A spec name in the leaderboard's style, e.g. ``reach_2cm_future_20k_sbx``."""
     task = run.env_id.removeprefix("Panda").split("-")[0]
     snake = "".join(f"_{c.lower()}" if c.isupper() else c for c in task).lstrip("_")
-    parts = [snake, threshold_label(run.distance_threshold), run.strategy, budget_label(run.timesteps), run.backend]
+    parts = [
+        snake,
+        threshold_label(run.distance_threshold),
+        run.strategy,
+        budget_label(run.timesteps),
+        run.backend,
+    ]
     default = RunSpec.build(env_id=run.env_id, timesteps=1)
     parts += [getattr(run, n) for n in ("matmul_dtype", "network_init") if getattr(run, n) != getattr(default, n)]
     return "_".join(parts)
@@ -249,12 +254,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--board", default="leaderboard", help="leaderboard directory (default leaderboard)")
     parser.add_argument("--runs-root", default="runs/study", help="where the trainings run (default runs/study)")
     parser.add_argument("--name", help="the study's name and its outputs' folder (default: the grid file's stem)")
-    parser.add_argument("--dry-run", action="store_true", help="print each spec and the seeds to train; train none")
+    parser.add_argument(
+        "--dry-run", action="store_true", help="print each spec and the seeds to train; train none"
+    )
     parser.add_argument(
         "--outputs-only", action="store_true", help="train nothing: write the figure and the table from the board"
     )
     parser.add_argument("--allow-dirty", action="store_true", help="add runs trained from an uncommitted tree")
-    parser.add_argument("--episodes", type=int, default=50, help="transfer: held-out episodes per run (default 50)")
+    parser.add_argument(
+        "--episodes", type=int, default=50, help="transfer: held-out episodes per run (default 50)"
+    )
     sweep.add_executor_arguments(parser)
 
 
@@ -265,7 +274,9 @@ def _timesteps(text: str) -> int | dict[str, int]:
             return int(text)
         return {key: int(value) for key, value in (item.split(":") for item in text.split(","))}
     except ValueError:
-        raise UserError(f"bad --timesteps {text!r}: give steps, or THRESHOLD:STEPS pairs comma-separated") from None
+        raise UserError(
+            f"bad --timesteps {text!r}: give steps, or THRESHOLD:STEPS pairs comma-separated"
+        ) from None
 
 
 def study_values(args: argparse.Namespace) -> tuple[dict[str, Any], str]:

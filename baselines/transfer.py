@@ -84,7 +84,9 @@ def transfer_markdown(rows: Sequence[dict[str, Any]], thresholds: Sequence[float
     lines = [head, "|---|---|---|" + "---|" * len(thresholds)]
     for (strategy, trained), group in sorted(cells.items(), key=lambda item: (item[0][0], -item[0][1])):
         means = [np.mean([row[f"success_at_{t:g}"] for row in group]) for t in thresholds]
-        values = " | ".join(f"**{m:.2f}**" if t == trained else f"{m:.2f}" for t, m in zip(thresholds, means))
+        shown = zip(thresholds, means, strict=True)
+        cells_text = (f"**{m:.2f}**" if t == trained else f"{m:.2f}" for t, m in shown)
+        values = " | ".join(cells_text)
         lines.append(f"| {strategy} | {_mm(trained)} | {len(group)} | {values} |")
     return "\n".join(lines) + "\n"
 

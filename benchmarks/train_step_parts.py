@@ -109,8 +109,10 @@ def main() -> None:
     for name, value in parts.items():
         print(f"{name:18s} {value:8.2f} {value / loop:6.1%}")
     update = parts["update: dispatch"] + parts["update: wait"]
-    print(f"env steps/s {1000 / loop:.1f}; the update is {update / loop:.0%} of a step: removing all else gives at "
-          f"most {loop / update:.2f}x")
+    print(
+        f"env steps/s {1000 / loop:.1f}; the update is {update / loop:.0%} of a step: removing all else gives at "
+        f"most {loop / update:.2f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -28,8 +28,10 @@ def test_the_pooled_improvement_is_the_task_mean_of_pairwise_wins() -> None:
     x = [generator.integers(0, 4, 3) / 4, generator.integers(0, 4, 6) / 4]
     y = [generator.integers(0, 4, 6) / 4, generator.integers(0, 4, 5) / 4]
     brute = np.mean(
-        [np.mean([1.0 if a > b else 0.5 if a == b else 0.0 for a, b in itertools.product(xa, ya)]) for xa, ya in
-         zip(x, y)]  # fmt: skip
+        [
+            np.mean([1.0 if a > b else 0.5 if a == b else 0.0 for a, b in itertools.product(xa, ya)])
+            for xa, ya in zip(x, y, strict=True)
+        ]
     )
     point, low, high = statistics.pooled_improvement(x, y)
     assert point == pytest.approx(brute)
@@ -41,9 +43,9 @@ def test_intervals_contain_the_point_and_narrow_with_more_runs() -> None:
     generator = np.random.default_rng(2)
     few = {"s": [generator.random(3), generator.random(5)]}
     many = {"s": [generator.random(30), generator.random(50)]}
-    (point, low, high), = statistics.pooled_iqm(few).values()
+    ((point, low, high),) = statistics.pooled_iqm(few).values()
     assert low <= point <= high
-    (_, low_many, high_many), = statistics.pooled_iqm(many).values()
+    ((_, low_many, high_many),) = statistics.pooled_iqm(many).values()
     assert high_many - low_many < high - low
 
 

@@ -101,8 +101,11 @@ def test_the_outputs_are_the_statistics_of_the_evidence(tmp_path: Path) -> None:
     entries = {e.key["strategy"]: e for e in read_entries(board / "evidence")[0] if e.spec.endswith("_20k_sbx")}
     means = {
         strategy: np.array(
-            [np.mean([e["success_rate"] for e in doc["evaluations"]]) for doc in entries[strategy].seeds
-             if doc["config"]["seed"] in range(5)]  # fmt: skip
+            [
+                np.mean([e["success_rate"] for e in doc["evaluations"]])
+                for doc in entries[strategy].seeds
+                if doc["config"]["seed"] in range(5)
+            ]  # fmt: skip
         )
         for strategy in ("future", "next_future")
     }
@@ -125,7 +128,9 @@ def test_too_few_seeds_are_said_in_the_table() -> None:
 
 
 @pytest.mark.slow
-def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     plugin = tmp_path / "final_plugin.py"
     plugin.write_text(PLUGIN)
     board = tmp_path / "board"
@@ -134,8 +139,17 @@ def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(tmp_path: Path, cap
     grid.write_text(json.dumps({"envs": "PandaReach-v0", "strategies": ["future", "next_future"],
                                 "thresholds": [0.05], "seeds": "0", "timesteps": {"0.05": 1100},
                                 "eval_freq": 550, "eval_episodes": 2}))  # fmt: skip
-    common = ["--grid", str(grid), "--board", str(board), "--runs-root", str(tmp_path / "runs"), "--device", "cpu",
-              "--allow-dirty"]  # fmt: skip  (the suite may run in a dirty checkout)
+    common = [
+        "--grid",
+        str(grid),
+        "--board",
+        str(board),
+        "--runs-root",
+        str(tmp_path / "runs"),
+        "--device",
+        "cpu",
+        "--allow-dirty",
+    ]  # fmt: skip  (the suite may run in a dirty checkout)
     assert study.main(["precision", *common, "--jobs", "2"]) == 0
     assert "2 runs to train, 2 at a time" in capsys.readouterr().out
     table = (board / "studies" / "tiny" / "precision.md").read_text()
@@ -146,8 +160,10 @@ def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(tmp_path: Path, cap
     assert study.main(["precision", *with_plugin, *ray]) == 0
     out = capsys.readouterr().out
     assert "1 runs to train, Ray Tune trials" in out and "reach_5cm_final_study_1100_sb" in out
-    assert "| 5cm | 1100 | final_study | 1 vs 1 (too few for a claim) |" in (board / "studies" / "tiny" /
-                                                                        "precision.md").read_text()
+    assert (
+        "| 5cm | 1100 | final_study | 1 vs 1 (too few for a claim) |"
+        in (board / "studies" / "tiny" / "precision.md").read_text()
+    )
     assert study.main(["precision", *with_plugin, "--dry-run"]) == 0
     assert capsys.readouterr().out.splitlines() == [
         "reach_5cm_future_1100_sbx: on the board",

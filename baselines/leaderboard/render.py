@@ -34,7 +34,7 @@ from baselines.metrics import LearningCurve
 from baselines.plotting import plot_curve_panel, seeds_label
 from baselines.run_settings import new_run_settings, settings_label
 from baselines.rundir import atomic_write_text
-from baselines.statistics import aggregate_iqm, plot_performance_profiles
+from baselines.statistics import plot_performance_profiles, pooled_improvement, pooled_iqm
 
 __all__ = ["refuse_problems", "render_outputs", "render_readme", "summary_table"]
 
@@ -82,7 +82,7 @@ def rows_table(rows: Sequence[dict[str, Any]], with_why: bool = False) -> list[s
 def render_readme(
     rows: Sequence[dict[str, Any]],
     compared: Sequence[dict[str, Any]],
-    aggregate: dict[str, tuple[dict[str, tuple[float, float, float]], Pool]],
+    aggregate: dict[str, tuple[dict[str, dict[str, Any]], Pool]],
     figures: Sequence[str],
 ) -> str:
     """``leaderboard/README.md``: the rows (current, then stale), the comparisons, the aggregate (per pool,
@@ -124,18 +124,33 @@ def _comparison_line(compared: dict[str, Any]) -> str:
     )
 
 
-def _aggregate_lines(aggregate: dict[str, tuple[dict[str, tuple[float, float, float]], Pool]]) -> list[str]:
-    """The aggregate table's rows, then one line per pool naming its comparisons and those it leaves out."""
+def aggregate_statistics(pool: Pool) -> dict[str, dict[str, Any]]:
+    """Per strategy of ``pool``: the IQM of max success and of mean success with their intervals, and for the
+    others P(strategy > future) on the mean success (the first two over all comparisons, each weighing the
+    same; the probability the mean over comparisons)."""
+    found: dict[str, dict[str, Any]] = {name: {} for name in pool.maxima}
+    for metric, scores in (("max", pool.maxima), ("mean", pool.means)):
+        for name, values in pooled_iqm(scores).items():
+            found[name][metric] = values
+    if REFERENCE_STRATEGY in pool.means:
+        for name in found:
+            if name != REFERENCE_STRATEGY:
+                found[name]["p_mean"] = pooled_improvement(pool.means[name], pool.means[REFERENCE_STRATEGY])
+    return found
+
+
+def _aggregate_lines(aggregate: dict[str, tuple[dict[str, dict[str, Any]], Pool]]) -> list[str]:
+    """The aggregate table's rows, then one line per pool naming its comparisons with their seed counts."""
     lines = [
-        f"| {pool} | {name} | {interval_text(*values)} |"
+        f"| {pool} | {name} | {interval_text(*values['max'])} | {interval_text(*values['mean'])} "
+        f"| {interval_text(*values['p_mean']) if 'p_mean' in values else '-'} |"
         for pool, (by_strategy, _) in aggregate.items()
         for name, values in sorted(by_strategy.items())
     ]
     lines.append("")
     for name, (_, pool) in aggregate.items():
-        runs = next(iter(pool.scores.values())).shape[0]
-        left_out = f"; left out, other seed counts: {', '.join(pool.left_out)}" if pool.left_out else ""
-        lines.append(f"- {name}: {runs} seeds each of {', '.join(pool.groups)}{left_out}")
+        parts = [f"{group} ({pool.seed_counts(i)})" for i, group in enumerate(pool.groups)]
+        lines.append(f"- {name}: {'; '.join(parts)}")
     return lines
 
 
@@ -181,7 +196,7 @@ def generated(board: Path) -> Outputs:
     rows = rows_from_entries(entries)
     current = [entry for entry in entries if not entry.stale]
     pools = aggregate_scores(current)
-    aggregate = {name: (aggregate_iqm(pool.scores), pool) for name, pool in pools.items()}
+    aggregate = {name: (aggregate_statistics(pool), pool) for name, pool in pools.items()}
     figures = [f"{group_slug(group)}.png" for group in comparison_groups(current).values()]
     figures += [profile_name(name) for name in pools]
     readme = render_readme(rows, comparisons(current), aggregate, figures)
@@ -195,7 +210,7 @@ class Figure:
     name: str
     title: str
     lines: dict[str, list[LearningCurve]] | None  # a group's learning curves, or
-    scores: dict[str, np.ndarray] | None  # a pool's scores (performance profiles)
+    scores: dict[str, list[np.ndarray]] | None  # a pool's max success per comparison (performance profiles)
 
     @property
     def digest(self) -> str:
@@ -205,7 +220,7 @@ class Figure:
                 for label, curves in self.lines.items()
             }
         else:
-            shown = {name: np.asarray(values).tolist() for name, values in (self.scores or {}).items()}
+            shown = {name: [np.asarray(v).tolist() for v in tasks] for name, tasks in (self.scores or {}).items()}
         text = json.dumps({"title": self.title, "shown": shown}, sort_keys=True)
         return "data sha256 " + hashlib.sha256(text.encode()).hexdigest()
 
@@ -224,7 +239,7 @@ def generated_figures(entries: Sequence[Entry], pools: dict[str, Pool]) -> list[
         title = f"{key['env_id']} at {thresholds_text(key)} [{key['preset']}, {settings_label(key)}]"
         found.append(Figure(f"{group_slug(group)}.png", title, lines, None))
     for name, pool in pools.items():
-        found.append(Figure(profile_name(name), f"max success rate tau ({name})", None, pool.scores))
+        found.append(Figure(profile_name(name), f"max success rate tau ({name})", None, pool.maxima))
     return found
 
 

@@ -222,19 +222,23 @@ def comparisons(entries: Sequence[Entry]) -> list[dict[str, Any]]:
 
 @dataclass(frozen=True)
 class Pool:
-    """The comparisons of one preset and backend that an aggregate pools: ``scores`` per strategy, the
-    ``(runs, tasks)`` max-success matrix; ``groups`` the comparisons in it, ``left_out`` those of other seed
-    counts."""
+    """The comparisons of one preset and backend that an aggregate pools: per strategy, one array of seed
+    scores per comparison (``maxima``: max success, ``means``: mean success over evaluations), seed counts free
+    to differ; ``groups`` the comparisons, in the arrays' order."""
 
-    scores: dict[str, np.ndarray]
+    maxima: dict[str, list[np.ndarray]]
+    means: dict[str, list[np.ndarray]]
     groups: list[str]
-    left_out: list[str]
+
+    def seed_counts(self, index: int) -> str:
+        """``"future 6, next_future 6"``: the seeds of each strategy in comparison ``index``."""
+        return ", ".join(f"{name} {len(tasks[index])}" for name, tasks in sorted(self.maxima.items()))
 
 
 def aggregate_scores(entries: Sequence[Entry]) -> dict[str, Pool]:
-    """Per ``"<preset>, <backend>"`` (never pooled) the comparison groups that have every strategy of that
-    preset and backend, each with one seed count: rliable's matrices need equal runs per task, so a pool keeps
-    the seed count that most of its groups have (on a tie the larger one) and names the groups it leaves out."""
+    """Per ``"<preset>, <backend>"`` (never pooled across them) every comparison group with two strategies or
+    more, over the strategies that all of them have. Seed counts may differ between groups and strategies:
+    the statistics weigh each comparison equally (:mod:`baselines.statistics`, pooled functions)."""
     pools: dict[str, list[dict[str, Entry]]] = defaultdict(list)
     for group in comparison_groups(entries).values():
         if len(group) > 1:
@@ -245,17 +249,11 @@ def aggregate_scores(entries: Sequence[Entry]) -> dict[str, Pool]:
         strategies = sorted(set.intersection(*(set(g) for g in groups)))
         if len(strategies) < 2:
             continue
-        by_runs: dict[int, list[dict[str, Entry]]] = defaultdict(list)
-        for group in groups:
-            runs = {len(group[strategy].seeds) for strategy in strategies}
-            if len(runs) == 1:
-                by_runs[runs.pop()].append(group)
-        if not by_runs:
-            continue
-        kept = max(by_runs.items(), key=lambda item: (len(item[1]), item[0]))[1]
-        scores = {s: np.stack([seed_maxima(group[s]) for group in kept], axis=1) for s in strategies}
-        left_out = [group_slug(group) for group in groups if not any(group is k for k in kept)]
-        aggregated[pool] = Pool(scores, [group_slug(group) for group in kept], left_out)
+        aggregated[pool] = Pool(
+            {s: [seed_maxima(group[s]) for group in groups] for s in strategies},
+            {s: [seed_means(group[s]) for group in groups] for s in strategies},
+            [group_slug(group) for group in groups],
+        )
     return aggregated
 
 
