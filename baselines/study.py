@@ -32,7 +32,7 @@ from baselines.evidence import Entry, read_entries
 from baselines.grid import load_grid, load_grid_file, parse_seeds
 from baselines.run_settings import SETTINGS
 from baselines.run_spec import RunSpec
-from baselines.rundir import RunDir, atomic_write_json
+from baselines.rundir import RunDir, atomic_write_json, atomic_write_text
 from baselines.strategies import get_strategy
 from baselines.study_results import budget_label, cell_of, threshold_label, write_results
 
@@ -213,6 +213,18 @@ def write_outputs(board: Path, study: Study, specs: Sequence[tuple[str, RunSpec]
     return out
 
 
+def paste_table(readme: Path, study: Study, board: Path) -> None:
+    """Replace the text between ``<!-- BEGIN study:NAME -->`` and ``<!-- END study:NAME -->`` in ``readme`` by
+    the study's table (``precision.md``)."""
+    begin, end = f"<!-- BEGIN study:{study.name} -->\n", f"\n<!-- END study:{study.name} -->"
+    text = readme.read_text(encoding="utf-8")
+    if begin not in text or end not in text:
+        raise UserError(f"{readme} has no {begin.strip()} ... {end.strip()} markers to paste the table between")
+    head, rest = text.split(begin, 1)
+    table = (outputs_dir(board, study) / "precision.md").read_text(encoding="utf-8").strip()
+    atomic_write_text(readme, head + begin + table + end + rest.split(end, 1)[1])
+
+
 def write_transfer_table(board: Path, study: Study, runs_root: Path, episodes: int) -> Path:
     """Evaluate the study's finished runs under ``runs_root`` (``reproduce``'s layout) at each of its thresholds
     into ``transfer.csv`` and ``transfer.md`` in the study's folder; the table's file."""
@@ -262,6 +274,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--allow-dirty", action="store_true", help="add runs trained from an uncommitted tree")
     parser.add_argument(
+        "--readme", metavar="FILE", help="paste the table between the file's <!-- BEGIN/END study:NAME --> markers"
+    )
+    parser.add_argument(
         "--episodes", type=int, default=50, help="transfer: held-out episodes per run (default 50)"
     )
     sweep.add_executor_arguments(parser)
@@ -301,6 +316,8 @@ def _study(args: argparse.Namespace) -> int:
         print(f"wrote {write_transfer_table(board, study, Path(args.runs_root), args.episodes)}")
     elif args.outputs_only:
         print(f"wrote {write_outputs(board, study, study_specs(board, study, write=False))}")
+        if args.readme:
+            paste_table(Path(args.readme), study, board)
     elif args.dry_run:
         specs = study_specs(board, study, write=False)
         for spec_name, seeds in missing_seeds(board, study, specs).items():
@@ -308,6 +325,8 @@ def _study(args: argparse.Namespace) -> int:
     else:
         sweep.check_executor(args)
         print(f"wrote {run_study(board, study, Path(args.runs_root), args, args.allow_dirty)}")
+        if args.readme:
+            paste_table(Path(args.readme), study, board)
     return 0
 
 

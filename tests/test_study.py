@@ -179,10 +179,13 @@ def test_the_committed_study_outputs_are_what_the_evidence_gives(tmp_path: Path)
         shutil.copytree(BOARD / part, board / part)
     out = study.write_outputs(board, loaded, study.study_specs(board, loaded, write=False))
     committed = study.outputs_dir(BOARD, loaded)
-    stale = "stale: run `ppb study precision --grid leaderboard/grids/reach_precision.json --outputs-only`"
+    grid = "leaderboard/grids/reach_precision.json"
+    stale = f"stale: run `ppb study precision --grid {grid} --outputs-only --readme README.md`"
     for name in ("precision.md", "precision.csv"):
         assert (out / name).read_text() == (committed / name).read_text(), stale
     assert png_description(out / "precision.png") == png_description(committed / "precision.png"), stale
     readme = (BOARD.parent / "README.md").read_text()
-    block = readme.split("<!-- BEGIN precision-study -->\n")[1].split("\n<!-- END precision-study -->")[0]
+    block = readme.split("<!-- BEGIN study:reach_precision -->\n")[1].split(
+        "\n<!-- END study:reach_precision -->"
+    )[0]
     assert block.strip() == (committed / "precision.md").read_text().strip(), "the README's study table is stale"
