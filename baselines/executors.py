@@ -224,7 +224,7 @@ def import_ray() -> tuple[Any, Any]:
         import ray
         from ray import tune
     except ImportError:
-        raise UserError('the ray executor needs Ray Tune: pip install -e ".[ray]"') from None
+        raise UserError('the ray executor needs Ray Tune: pip install -e ".[sweep]"') from None
     return ray, tune
 
 

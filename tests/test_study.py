@@ -4,6 +4,7 @@ and (slow tier) a study trained end to end, then extended by a user's plugin str
 from __future__ import annotations
 
 import csv
+import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -128,6 +129,7 @@ def test_too_few_seeds_are_said_in_the_table() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='needs Ray Tune: pip install -e ".[sweep]"')
 def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:

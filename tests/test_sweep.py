@@ -292,15 +292,15 @@ def test_killed_sweep_resumes_then_skips(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_backend_and_matmul_dtype_reach_every_run_and_are_checked(tmp_path, capsys):
-    """The sweep passes --matmul-dtype to every training, and a finished run recorded with another backend or
-    dtype than the sweep asks for is a conflict, never counted as done."""
+def test_a_run_of_another_backend_or_dtype_is_a_conflict(tmp_path, capsys):
+    """A run trained with the sweep's --matmul-dtype records it, and a finished run recorded with another
+    backend or dtype than the sweep asks for is a conflict, never counted as done (that the flags reach each
+    training's command: tests/test_backends.py)."""
     assert (
         sweep.main([*TINY, "--seeds", "0", "--matmul-dtype", "bfloat16", "--jobs", "1", "--out", str(tmp_path)])
         == 0
     )
     assert RunDir(run_path(tmp_path, 0)).read_config_json()["matmul_dtype"] == "bfloat16"
-    assert "--matmul-dtype bfloat16" in run_path(tmp_path, 0).with_name("seed0.log").read_text()
     capsys.readouterr()
     cases = [(["--matmul-dtype", "bfloat16", "--backend", "sbx"], "done    "), ([], "done    "),
              (["--matmul-dtype", "float32"], "conflict"), (["--backend", "sb3"], "conflict"),
@@ -317,12 +317,12 @@ def test_backend_and_matmul_dtype_reach_every_run_and_are_checked(tmp_path, caps
 def test_missing_ray_is_one_clear_error(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # makes ``import ray`` fail
     assert sweep.main([*TINY, "--out", str(tmp_path), "--executor", "ray"]) == 2
-    assert capsys.readouterr().err == 'error: the ray executor needs Ray Tune: pip install -e ".[ray]"\n'
+    assert capsys.readouterr().err == 'error: the ray executor needs Ray Tune: pip install -e ".[sweep]"\n'
     assert not any(tmp_path.iterdir())
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='needs Ray Tune: pip install -e ".[ray]"')
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='needs Ray Tune: pip install -e ".[sweep]"')
 def test_ray_sweep_retries_a_dead_worker_from_its_checkpoint(tmp_path):
     """Kill the Ray worker of a trial mid-run: Tune retries the trial, which resumes from the checkpoint."""
     command = sweep_command(tmp_path, *LONGER, "--executor", "ray", "--num-cpus", "2", "--max-failures", "2")
