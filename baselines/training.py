@@ -53,6 +53,7 @@ from baselines.run_settings import (
     settings_problems,
 )
 from baselines.rundir import RunConfig, RunDir
+from baselines.sbx_speedups import use_compilation_cache, use_sbx_speedups
 from baselines.strategies import get_strategy, load_plugins
 
 __all__ = [
@@ -145,7 +146,8 @@ def build_model(config: RunConfig, env: VecEnv, device: str, tensorboard_log: st
         kwargs = preset.tqc_kwargs(get_strategy(config.strategy), backend)
     except ValueError as error:
         raise UserError(str(error)) from None
-    return algorithm_class(backend)(
+    use_compilation_cache(backend)  # before the agent's construction compiles
+    model = algorithm_class(backend)(
         "MultiInputPolicy",
         env,
         seed=config.seed,
@@ -154,6 +156,8 @@ def build_model(config: RunConfig, env: VecEnv, device: str, tensorboard_log: st
         verbose=0,
         **kwargs,
     )
+    use_sbx_speedups(model, backend)
+    return model
 
 
 def _device(model: TQC, backend: str) -> str:
@@ -373,6 +377,7 @@ def build_policy(config: RunConfig, settings: dict[str, str], device: str = "cpu
     env = make_goal_vec_env(config.env_id, 1, config.distance_threshold, config.rotation_threshold)
     model = algorithm_class(backend)("MultiInputPolicy", env, seed=config.seed, device=device, verbose=0, **kwargs)
     use_matmul_dtype(model, settings["matmul_dtype"], backend)
+    use_sbx_speedups(model, backend)
     return model
 
 
@@ -394,12 +399,14 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
     settings = recorded_settings(run.read_config_json())
     backend = settings["backend"]
     algorithm = algorithm_class(backend)
+    use_compilation_cache(backend)
     model = _load_file(
         model_file,
         lambda: algorithm.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard)),
     )
     _load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
     use_matmul_dtype(model, settings["matmul_dtype"], backend)
+    use_sbx_speedups(model, backend)
     if model.num_timesteps != state["num_timesteps"]:
         raise UserError(
             f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
