@@ -41,7 +41,22 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+
+import panda_precision_bench  # noqa: F401  (registers the environments)
+from baselines.provenance import package_versions
+from baselines.rundir import atomic_write_text
+from panda_precision_bench.assets import DESCRIPTION_VARIABLE, _installed_description_dir
+from panda_precision_bench.fingerprint import (
+    BRIDGE_FILE,
+    DYNAMICS_PACKAGES,
+    Recipe,
+    avx2_code_settings,
+    components_of,
+    fingerprint_of,
+)
+from panda_precision_bench.registry import TASKS
 
 #: What picks the CPU-specific code of NumPy and of its OpenBLAS: cleared for each worker, then set as asked.
 _CPU_SETTINGS = ("NPY_DISABLE_CPU_FEATURES", "OPENBLAS_CORETYPE")
@@ -69,53 +84,29 @@ def _names_only(name: str) -> bool:
     return name.startswith("name_") or name in ("names", "paths")
 
 
-def earlier_recipes(env) -> dict[str, str]:
-    """``{"v1": ..., "v2": ...}``: recipes 1 and 2 of ``env``. They hashed today's components but the file
-    digests, with the model arrays that recipe 3 leaves out, each rounded its own way."""
-    from panda_precision_bench.fingerprint import (
-        Component,
-        _canonical,
-        fingerprint_components,
-        fingerprint_of,
-        model_arrays,
-    )
-
-    components = fingerprint_components(env)
-    labels = [component.label for component in components]
-    after_model = components[labels.index("model_files") + 1 :]  # controller, settings, resets
-    arrays = [("version", None), *model_arrays(env.model, leave_out=_names_only)]
-    found = {}
-    for version, canonical in ((1, _canonical_v1), (2, _canonical)):
-        model = [
-            Component(label, label.encode() + canonical(np.asarray(version if value is None else value)), value)
-            for label, value in arrays
-        ]
-        rest = [
-            c if isinstance(c.value, dict) else Component(c.label, c.label.encode() + canonical(c.value), c.value)
-            for c in after_model
-        ]
-        found[f"v{version}"] = fingerprint_of(model + rest)
-    return found
+#: Recipes 1 and 2: today's inputs but the file digests, with the path-derived model fields that recipe 3
+#: leaves out; recipe 1 rounds through log10, recipe 2 as today. The package hashes them (inputs, order,
+#: hashing are its own); only their rounding and leave-out live here, since the package's fingerprints are
+#: today's recipe's and it must offer no rounding through log10, which gives other bytes on other CPUs.
+EARLIER_RECIPES = {
+    "v1": Recipe(version=1, canonical=_canonical_v1, leave_out=_names_only, model_files=False),
+    "v2": Recipe(version=2, leave_out=_names_only, model_files=False),
+}
 
 
 def fingerprints_here() -> dict[str, dict[str, str]]:
     """``{env_id: {"v1": ..., "v2": ..., "today": ...}}`` for every registered env, in this process."""
-    import gymnasium as gym
-
-    import panda_precision_bench  # noqa: F401  (registers the environments)
-    from panda_precision_bench.registry import TASKS
-
     found = {}
     for env_id in TASKS:
         env = gym.make(env_id).unwrapped
-        found[env_id] = {**earlier_recipes(env), "today": env.dynamics_fingerprint}
+        inputs = env.fingerprint_inputs()
+        earlier = {name: fingerprint_of(components_of(inputs, recipe)) for name, recipe in EARLIER_RECIPES.items()}
+        found[env_id] = {**earlier, "today": env.dynamics_fingerprint}
     return found
 
 
 def _description_at_length(length: int, workdir: Path) -> Path:
     """A symbolic link to the installed ``panda_description`` whose path has ``length`` characters."""
-    from panda_precision_bench.assets import _installed_description_dir
-
     base = workdir / "d"
     pad = length - len(str(base)) - 1
     if pad < 1:
@@ -144,9 +135,6 @@ def _in_subprocess(settings: dict[str, str]) -> dict[str, dict[str, str]]:
 def computed_paths(length: int) -> dict[str, dict[str, dict[str, str]]]:
     """The fingerprints of each NumPy code path this machine can run, by path name, with the robot's files at
     a path of ``length`` characters; today's recipe also at the installed path, under ``"installed"``."""
-    from panda_precision_bench.assets import DESCRIPTION_VARIABLE
-    from panda_precision_bench.fingerprint import avx2_code_settings
-
     avx2 = avx2_code_settings()
     with tempfile.TemporaryDirectory() as workdir:
         at_length = {DESCRIPTION_VARIABLE: str(_description_at_length(length, Path(workdir)))}
@@ -217,6 +205,31 @@ def check(table: dict[str, Any], paths: dict[str, dict[str, dict[str, str]]]) ->
     return problems
 
 
+def _print_fingerprints(paths: dict[str, dict[str, dict[str, str]]], length: int) -> None:
+    print(f"NumPy code paths computed here: {', '.join(_PATHS[p] for p in paths if p != 'installed')}")
+    print(f"earlier recipes with the robot's files at a path of {length} characters")
+    for env_id, found in paths["installed"].items():
+        cells = "  ".join(
+            f"{p} v1 {f[env_id]['v1']} v2 {f[env_id]['v2']}" for p, f in paths.items() if p != "installed"
+        )
+        print(f"{env_id:28} today {found['today']}  {cells}")
+
+
+def _report(problems: list[str]) -> None:
+    """Print ``problems`` and exit: 0 where there are none."""
+    for problem in problems:
+        print(problem)
+    if problems:
+        print(
+            f"{len(problems)} disagreements. The table describes the dynamics of the commit that wrote it "
+            "(git log -1 -- panda_precision_bench/fingerprint_bridge.json): after a change of the dynamics, check "
+            "it at that commit."
+        )
+    else:
+        print("the table holds here")
+    sys.exit(1 if problems else 0)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--write", action="store_true", help="write the table instead of checking it")
@@ -232,39 +245,18 @@ def main() -> None:
         print(json.dumps(fingerprints_here()))
         return
 
-    from baselines.provenance import package_versions
-    from baselines.rundir import atomic_write_text
-    from panda_precision_bench.fingerprint import BRIDGE_FILE, DYNAMICS_PACKAGES
-
     versions = {name: package_versions().get(name, "absent") for name in DYNAMICS_PACKAGES}
     table = json.loads(BRIDGE_FILE.read_text(encoding="utf-8"))
     length = args.path_length or table["description_path_length"]
     paths = computed_paths(length)
-    print(f"NumPy code paths computed here: {', '.join(_PATHS[p] for p in paths if p != 'installed')}")
-    print(f"earlier recipes with the robot's files at a path of {length} characters")
-    for env_id, found in paths["installed"].items():
-        cells = "  ".join(
-            f"{p} v1 {f[env_id]['v1']} v2 {f[env_id]['v2']}" for p, f in paths.items() if p != "installed"
-        )
-        print(f"{env_id:28} today {found['today']}  {cells}")
+    _print_fingerprints(paths, length)
     if args.write:
         atomic_write_text(BRIDGE_FILE, json.dumps(table_from(paths, versions, length, table), indent=2) + "\n")
         print(f"wrote {BRIDGE_FILE}")
         return
     if table["versions"] != versions:
         sys.exit(f"the table is for {table['versions']}, this install has {versions}: nothing checked")
-    problems = check(table, paths)
-    for problem in problems:
-        print(problem)
-    if problems:
-        print(
-            f"{len(problems)} disagreements. The table describes the dynamics of the commit that wrote it "
-            "(git log -1 -- panda_precision_bench/fingerprint_bridge.json): after a change of the dynamics, check "
-            "it at that commit."
-        )
-    else:
-        print("the table holds here")
-    sys.exit(1 if problems else 0)
+    _report(check(table, paths))
 
 
 if __name__ == "__main__":

@@ -148,23 +148,46 @@ class FingerprintSource(Protocol):
     def fingerprint_inputs(self) -> FingerprintInputs: ...
 
 
-def components_of(inputs: FingerprintInputs) -> list[Component]:
+@dataclass(frozen=True)
+class Recipe:
+    """How :func:`components_of` turns inputs into the bytes it hashes. The package fingerprints with today's
+    (:data:`TODAY`); an earlier recipe is rebuilt only to bridge the fingerprints runs recorded with it
+    (``benchmarks/fingerprint_bridge.py``).
+
+    Attributes:
+        version: the recipe's number, hashed first as the component ``version``.
+        canonical: the bytes of an array, its floats rounded.
+        leave_out: whether a model field is left out, by name.
+        model_files: whether the digests of the robot's source files are hashed.
+    """
+
+    version: int = FINGERPRINT_VERSION
+    canonical: Callable[[np.ndarray], bytes] = _canonical
+    leave_out: Callable[[str], bool] = is_name_or_path_field
+    model_files: bool = True
+
+
+TODAY = Recipe()
+
+
+def components_of(inputs: FingerprintInputs, recipe: Recipe = TODAY) -> list[Component]:
     """The components of a fingerprint in hashing order, one per model array, controller or env setting group
-    and reset observation. Comparing two installs' components (``benchmarks/fingerprint_parts.py``) says
-    which input makes their fingerprints differ."""
+    and reset observation, made by ``recipe``. Comparing two installs' components
+    (``benchmarks/fingerprint_parts.py``) says which input makes their fingerprints differ."""
     components = []
 
-    def add(label: str, value) -> None:
+    def add(label: str, value: Any) -> None:
         value = np.asarray(value)
-        components.append(Component(label, label.encode() + _canonical(value), value))
+        components.append(Component(label, label.encode() + recipe.canonical(value), value))
 
     def add_json(label: str, value: dict[str, Any]) -> None:
         components.append(Component(label, json.dumps(value, sort_keys=True).encode(), value))
 
-    add("version", FINGERPRINT_VERSION)
-    for name, array in model_arrays(inputs.model):
+    add("version", recipe.version)
+    for name, array in model_arrays(inputs.model, recipe.leave_out):
         add(name, array)
-    add_json("model_files", file_digests(inputs.model_files))
+    if recipe.model_files:
+        add_json("model_files", file_digests(inputs.model_files))
     add("control_dt", inputs.control_dt)
     add("workspace", inputs.workspace)
     add_json("controller", inputs.controller)

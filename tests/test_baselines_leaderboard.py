@@ -20,7 +20,6 @@ from baselines.commands import evaluate, train
 from baselines.errors import UserError
 from baselines.evidence import (
     Entry,
-    check_evidence,
     entry_key,
     entry_name,
     evidence_from_run,
@@ -28,6 +27,7 @@ from baselines.evidence import (
     regroup_entries,
     write_entry,
 )
+from baselines.evidence_checks import check_evidence
 from baselines.leaderboard import chosen
 from baselines.leaderboard.reproduce import spec_run
 from baselines.provenance import LEADERBOARD_RECORDS, git_commit

@@ -12,13 +12,13 @@ from baselines.errors import UserError
 from baselines.evaluation import evaluate, make_eval_env
 from baselines.evidence import (
     Entry,
-    check_evidence,
     commit_fields,
     entry_key,
     evidence_from_run,
     read_entries,
     write_entry,
 )
+from baselines.evidence_checks import check_evidence
 from baselines.grid import DEFAULT_LEVEL, Grid
 from baselines.kept_policy import load_policy_arrays, policy_digest, read_policy
 from baselines.leaderboard.render import render_outputs
