@@ -1,5 +1,13 @@
-"""TQC + HER baselines for panda_precision_bench: HER goal-selection strategies (``future``, ``next_future``
-and user-registered ones), hyperparameter presets, training/evaluation commands, metrics and the leaderboard."""
+"""TQC + HER baselines for panda_precision_bench, in three layers:
+
+* the agent: HER goal-selection strategies (``future``, ``next_future`` and user-registered ones), presets,
+  backends and their settings, the agent itself (:mod:`baselines.learner`), evaluation and metrics;
+* the experiments, on the agent: ``RunSpec`` and grids, run directories and training into them, provenance,
+  evidence, statistics, the sweep executors, the leaderboard, precision studies;
+* the commands, on both: ``ppb train``, ``eval``, ``plot``, ``sweep``, ``study`` and the leaderboard's CLI.
+
+The agent imports nothing of the experiments, and neither imports the commands (``tests/test_import_graph.py``).
+"""
 
 import importlib.util
 

@@ -28,8 +28,8 @@ The acting fast path is the agent's class swapped for a subclass overriding ``pr
 attributes, never its class), not a change to the policy object: sbx pickles the whole policy into
 ``model.zip``, so a patched policy would put references to this module into saved models. Saved models
 therefore hold nothing of this module, and load with or without it; a loaded model gets the speed-ups again
-where :mod:`baselines.training` builds or loads agents (``build_model``, ``build_policy``,
-``load_checkpoint``).
+where agents are built or loaded (:func:`baselines.learner.build_agent`, :func:`~baselines.learner.build_policy`,
+:func:`baselines.training.load_checkpoint`).
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from baselines.evidence import Entry
-from baselines.leaderboard import MIN_SEEDS_FOR_A_CLAIM
+from baselines.leaderboard.table import MIN_SEEDS_FOR_A_CLAIM
 from baselines.metrics import LearningCurve, steps_to_success
 from baselines.rundir import atomic_write_text
 from baselines.statistics import iqm_interval, probability_of_improvement

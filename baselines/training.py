@@ -18,22 +18,13 @@ with that backend's class.
 
 from __future__ import annotations
 
-import os
-import pickle
-import random
 import shutil
 import sys
 import time
-import warnings
-import zipfile
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
-import numpy as np
-import torch as th
 from sb3_contrib import TQC
-from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 from tqdm import tqdm
@@ -42,46 +33,26 @@ from baselines.envs import make_goal_vec_env
 from baselines.errors import UserError
 from baselines.evaluation import EVAL_SEED_OFFSET, evaluate, make_eval_env
 from baselines.kept_policy import chain_start, link, policy_arrays, write_policy
+from baselines.learner import (
+    agent_device,
+    algorithm_class,
+    build_agent,
+    load_file,
+    rng_state,
+    set_rng_state,
+)
 from baselines.mixed_precision import use_matmul_dtype
 from baselines.network_init import use_network_init
 from baselines.presets import get_preset
 from baselines.provenance import dynamics, git_commit, hardware, package_versions, recorded_dynamics, utc_now
-from baselines.run_settings import (
-    BACKENDS,
-    new_run_settings,
-    recorded_settings,
-    settings_problems,
-)
+from baselines.run_settings import new_run_settings, recorded_settings, settings_problems
 from baselines.rundir import RunConfig, RunDir
 from baselines.sbx_speedups import use_compilation_cache, use_sbx_speedups
 from baselines.strategies import get_strategy, load_plugins
 
-__all__ = [
-    "CORRUPT_FILE_ERRORS",
-    "TB_LOG_NAME",
-    "Interrupted",
-    "build_model",
-    "checkpoint_step",
-    "load_checkpoint",
-    "load_policy",
-    "algorithm_class",
-    "limit_jax_threads",
-    "resume",
-    "start",
-]
+__all__ = ["TB_LOG_NAME", "Interrupted", "checkpoint_step", "load_checkpoint", "resume", "start"]
 
 TB_LOG_NAME = "TQC"
-Loaded = TypeVar("Loaded")
-#: Exceptions with which SB3 / pickle / zipfile report an unreadable model or replay-buffer file.
-CORRUPT_FILE_ERRORS = (
-    zipfile.BadZipFile,
-    EOFError,
-    pickle.UnpicklingError,
-    ValueError,
-    KeyError,
-    RuntimeError,
-    OSError,
-)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -96,93 +67,6 @@ def checkpoint_step(run: RunDir) -> int | None:
     """The env step of the run's latest checkpoint, ``None`` if it has none."""
     checkpoint = run.latest_checkpoint()
     return None if checkpoint is None else int(checkpoint.name.removeprefix("step_"))
-
-
-def algorithm_class(backend: str) -> type:
-    """The TQC class of ``backend``; :class:`UserError` for an unknown backend or a missing ``sbx``."""
-    if backend == "sb3":
-        return TQC
-    if backend == "sbx":
-        try:
-            from sbx import TQC as SbxTQC
-        except ImportError:
-            raise UserError('the sbx backend needs Stable Baselines Jax: pip install "sbx-rl>=0.28"') from None
-        return SbxTQC
-    raise UserError(f"unknown backend {backend!r}; known backends: {', '.join(BACKENDS)}")
-
-
-def limit_jax_threads(threads: int) -> dict[str, str]:
-    """Limit the CPU threads of XLA (the sbx backend) to ``threads``; to be called before jax's CPU backend
-    starts (at its first computation), since XLA reads these variables then. Importing jax before is fine (and
-    happens: with jax installed, panda_precision_bench's controller imports it through mink and qpsolvers).
-    Returns what it set.
-
-    * ``PJRT_NPROC``: the size of the PJRT CPU client's intra-op thread pool, which by default has one thread
-      per core. This is what limits jax 0.10 (measured: a jitted matmul loop uses 1.0 core with
-      ``PJRT_NPROC=1``, 2.0 cores without it on the 2-core machine).
-    * ``XLA_FLAGS=--xla_cpu_multi_thread_eigen=false`` (for one thread): Eigen's multi-threaded kernels off.
-      jax 0.10's CPU runtime accepts the flag but no longer threads through Eigen (measured: no effect alone),
-      older jaxlibs do; it is set for them. The often quoted ``intra_op_parallelism_threads=1`` is a TensorFlow
-      option, not an XLA flag, and is not set.
-    """
-    bridge = sys.modules.get("jax._src.xla_bridge")
-    if bridge is not None and getattr(bridge, "_backends", None):
-        warnings.warn("jax's backend has already started: its CPU thread count can no longer be set", stacklevel=2)
-    values = {"PJRT_NPROC": str(threads)}
-    if threads == 1:
-        flags = os.environ.get("XLA_FLAGS", "")
-        if "xla_cpu_multi_thread_eigen" not in flags:
-            flags = f"{flags} --xla_cpu_multi_thread_eigen=false".strip()
-        values["XLA_FLAGS"] = flags
-    os.environ.update(values)
-    return values
-
-
-def build_model(config: RunConfig, env: VecEnv, device: str, tensorboard_log: str | None, backend: str) -> TQC:
-    """A new TQC agent of ``backend`` for ``config`` (preset hyperparameters, strategy's HER buffer) on
-    ``env``; :class:`UserError` for a preset value the backend cannot express."""
-    preset = get_preset(config.preset)
-    try:
-        kwargs = preset.tqc_kwargs(get_strategy(config.strategy), backend)
-    except ValueError as error:
-        raise UserError(str(error)) from None
-    use_compilation_cache(backend)  # before the agent's construction compiles
-    model = algorithm_class(backend)(
-        "MultiInputPolicy",
-        env,
-        seed=config.seed,
-        device=device,  # sbx accepts and ignores it: jax places arrays on its default device
-        tensorboard_log=tensorboard_log,
-        verbose=0,
-        **kwargs,
-    )
-    use_sbx_speedups(model, backend)
-    return model
-
-
-def _device(model: TQC, backend: str) -> str:
-    if backend == "sbx":
-        import jax
-
-        return f"jax:{jax.default_backend()}"
-    return str(model.device)
-
-
-def _rng_state(model: TQC) -> dict[str, Any]:
-    state = {"numpy": np.random.get_state(), "torch": th.get_rng_state(), "python": random.getstate()}
-    if hasattr(model, "key"):  # sbx: the jax PRNG key of the updates, which loading resets to the seed's
-        state["jax_key"] = np.asarray(model.key)
-    return state
-
-
-def _set_rng_state(state: dict[str, Any], model: TQC) -> None:
-    np.random.set_state(state["numpy"])
-    th.set_rng_state(state["torch"])
-    random.setstate(state["python"])
-    if "jax_key" in state:
-        import jax.numpy as jnp
-
-        model.key = jnp.asarray(state["jax_key"])
 
 
 class _RunCallback(BaseCallback):
@@ -260,7 +144,7 @@ class _RunCallback(BaseCallback):
             self.model.save_replay_buffer(directory / "replay_buffer.pkl")
 
         state = {"num_timesteps": step, "rows": self.rows, "wall_time_s": self._wall_time()}
-        self.run.write_checkpoint(step, save, state, _rng_state(self.model))
+        self.run.write_checkpoint(step, save, state, rng_state(self.model))
         if complete:
             _save_atomically(self.model, self.run.final_model)
         self.run.write_metrics(self.config, self.rows, complete=complete)
@@ -309,7 +193,7 @@ def _software_and_machine(model: TQC, backend: str) -> dict[str, Any]:
     """What a run records of the code, packages and machine that train it: at its start, and again at each
     resume (a resumed run may continue on another commit, machine or thread count)."""
     return {
-        "device": _device(model, backend),
+        "device": agent_device(model, backend),
         "hardware": hardware(),
         "versions": package_versions(),
         "commit": git_commit(),
@@ -338,7 +222,9 @@ def start(
         raise UserError(str(error)) from None
     algorithm_class(backend)
     run.path.mkdir(parents=True, exist_ok=True)
-    model = build_model(config, _train_env(config), device, str(run.tensorboard), backend)
+    model = build_agent(
+        _train_env(config), config.strategy, config.preset, config.seed, backend, device, str(run.tensorboard)
+    )
     use_network_init(model, settings["network_init"], backend, config.seed)
     use_matmul_dtype(model, settings["matmul_dtype"], backend)
     run.write_config(
@@ -356,39 +242,6 @@ def start(
     _learn(model, run, config, rows=[], wall_time_s=0.0, progress=progress, backend=backend)
 
 
-def _load_file(path: Path, load: Callable[[], Loaded]) -> Loaded:
-    """``load()``, turning the errors of a corrupt or truncated checkpoint file into a :class:`UserError`."""
-    try:
-        return load()
-    except CORRUPT_FILE_ERRORS as error:
-        raise UserError(f"{path} is corrupt or unreadable ({type(error).__name__}: {error})") from None
-
-
-def build_policy(config: RunConfig, settings: dict[str, str], device: str = "cpu") -> TQC:
-    """An agent of ``config`` and the run ``settings`` (backend, matmul dtype) for prediction only, its actor
-    freshly initialised, to take a kept policy's arrays (:func:`baselines.kept_policy.load_policy_arrays`):
-    its replay buffer is a one-transition plain buffer instead of the strategy's HER buffer."""
-    backend = settings["backend"]
-    try:  # the strategy only chooses the replay buffer, replaced here: no plugin is imported for it
-        kwargs = get_preset(config.preset).tqc_kwargs(get_strategy("future"), backend)
-    except ValueError as error:
-        raise UserError(str(error)) from None
-    kwargs.update(replay_buffer_class=DictReplayBuffer, replay_buffer_kwargs={}, buffer_size=1)
-    env = make_goal_vec_env(config.env_id, 1, config.distance_threshold, config.rotation_threshold)
-    model = algorithm_class(backend)("MultiInputPolicy", env, seed=config.seed, device=device, verbose=0, **kwargs)
-    use_matmul_dtype(model, settings["matmul_dtype"], backend)
-    use_sbx_speedups(model, backend)
-    return model
-
-
-def load_policy(path: Path, device: str, backend: str) -> TQC:
-    """A saved agent of ``backend`` for prediction only: its HER replay buffer (which would need an env) is
-    replaced by a one-transition plain buffer; :class:`UserError` if the file is corrupt."""
-    algorithm = algorithm_class(backend)
-    custom_objects = {"replay_buffer_class": DictReplayBuffer, "replay_buffer_kwargs": {}, "buffer_size": 1}
-    return _load_file(path, lambda: algorithm.load(path, device=device, custom_objects=custom_objects))
-
-
 def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[str, Any]]:
     """Model (with replay buffer and RNG states restored) and state of the run's latest checkpoint."""
     checkpoint = run.latest_checkpoint()
@@ -400,11 +253,11 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
     backend = settings["backend"]
     algorithm = algorithm_class(backend)
     use_compilation_cache(backend)
-    model = _load_file(
+    model = load_file(
         model_file,
         lambda: algorithm.load(model_file, env=env, device=device, tensorboard_log=str(run.tensorboard)),
     )
-    _load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
+    load_file(buffer_file, lambda: model.load_replay_buffer(buffer_file))
     use_matmul_dtype(model, settings["matmul_dtype"], backend)
     use_sbx_speedups(model, backend)
     if model.num_timesteps != state["num_timesteps"]:
@@ -412,7 +265,7 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
             f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
             f"state at step {state['num_timesteps']}"
         )
-    _set_rng_state(rng, model)
+    set_rng_state(rng, model)
     return model, state
 
 

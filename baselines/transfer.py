@@ -22,9 +22,9 @@ import numpy as np
 from baselines.errors import UserError
 from baselines.evaluation import HELD_OUT_SEED_OFFSET, precision_curve
 from baselines.kept_policy import load_policy_arrays, policy_digest, read_policy
+from baselines.learner import build_policy
 from baselines.run_settings import recorded_settings
 from baselines.rundir import RunDir, atomic_write_text
-from baselines.training import build_policy
 
 __all__ = ["kept_model", "transfer_rows", "transfer_markdown", "write_transfer"]
 
@@ -36,7 +36,9 @@ def kept_model(run: RunDir, device: str = "cpu") -> tuple[Any, Path] | None:
     if not kept:
         return None
     settings = recorded_settings(run.read_config_json())
-    model = build_policy(run.read_config(), settings, device)
+    config = run.read_config()
+    thresholds = (config.distance_threshold, config.rotation_threshold)
+    model = build_policy(config.env_id, thresholds, config.preset, config.seed, settings, device)
     load_policy_arrays(model, settings["backend"], read_policy(kept[-1]))
     model.num_timesteps = int(kept[-1].stem.removeprefix("step"))
     return model, kept[-1]

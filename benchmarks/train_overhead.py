@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from baselines.training import limit_jax_threads
+from baselines.learner import limit_jax_threads
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -40,9 +40,9 @@ def _agent(env_id: str, preset_name: str, strategy: str) -> Any:
     import torch
 
     from baselines.envs import make_goal_vec_env, task_spec
+    from baselines.learner import algorithm_class
     from baselines.presets import get_preset
     from baselines.strategies import get_strategy
-    from baselines.training import algorithm_class
 
     torch.set_num_threads(1)
     preset, spec = get_preset(preset_name), task_spec(env_id)

@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from baselines.training import limit_jax_threads
+from baselines.learner import limit_jax_threads
 
 
 def _timed(totals: collections.Counter, name: str, function: Callable[..., Any]) -> Callable[..., Any]:
@@ -45,9 +45,9 @@ def step_parts(env_id: str, preset_name: str, strategy: str, steps: int, warmup:
     import torch
 
     from baselines.envs import make_goal_vec_env, task_spec
+    from baselines.learner import algorithm_class
     from baselines.presets import get_preset
     from baselines.strategies import get_strategy
-    from baselines.training import algorithm_class
 
     torch.set_num_threads(1)
     preset, spec = get_preset(preset_name), task_spec(env_id)

@@ -6,7 +6,7 @@
    second, side by side with the ``sbx / sb3`` ratio. Each backend trains once per ``--matmul-dtypes`` entry
    (``float32``, and ``bfloat16``: :mod:`baselines.mixed_precision`, rows ``sb3+bfloat16`` and
    ``sbx+bfloat16``), with each backend's bfloat16 / float32 ratio. ``--threads`` limits torch and XLA alike
-   (``baselines.training.limit_jax_threads``); ``--malloc`` sets the heap as ``ppb train --malloc`` does
+   (``baselines.learner.limit_jax_threads``); ``--malloc`` sets the heap as ``ppb train --malloc`` does
    (:mod:`baselines.allocator`; a list compares settings side by side). Beside each rate: the FLOPs of one
    gradient step (:func:`gradient_step_flops`) and the share of the compute limit reached, the limit being the
    measured float32 matrix-product peak of the same threads divided by those FLOPs.
@@ -43,13 +43,13 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from baselines.allocator import MALLOC_CHOICES, apply_malloc
 from baselines.envs import make_goal_vec_env, task_spec
+from baselines.learner import build_agent, limit_jax_threads
 from baselines.mixed_precision import use_matmul_dtype
 from baselines.network_init import use_network_init
 from baselines.presets import get_preset
 from baselines.run_settings import DEFAULT_NETWORK_INIT
 from baselines.rundir import RunConfig
 from baselines.strategies import get_strategy
-from baselines.training import build_model, limit_jax_threads
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from pages import add_page_arguments, load_record, new_record, page_head, publish  # noqa: E402
@@ -93,11 +93,11 @@ def training_throughput(
 ) -> dict[str, float]:
     """Env steps per second of ``backend`` (with ``matmul_dtype`` matrix products) while training (after
     ``learning_starts``) and while only collecting. The agent is built as ``ppb train`` builds it
-    (:func:`baselines.training.build_model`, then the default network initialisation and the matmul dtype)."""
+    (:func:`baselines.learner.build_agent`, then the default network initialisation and the matmul dtype)."""
     config = run_config(env_id, preset_name, backend, matmul_dtype)
     preset = get_preset(preset_name)
     env = make_goal_vec_env(env_id, 1, config.distance_threshold, config.rotation_threshold)
-    model = build_model(config, env, device, None, backend)
+    model = build_agent(env, config.strategy, config.preset, config.seed, backend, device)
     use_network_init(model, DEFAULT_NETWORK_INIT, backend, config.seed)
     use_matmul_dtype(model, matmul_dtype, backend)
     start = time.perf_counter()

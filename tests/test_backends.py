@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import executors, leaderboard, sweep, training
+from baselines import executors, leaderboard, learner, sweep, training
 from baselines.commands import evaluate, train
 from baselines.presets import SMALL
 from baselines.run_settings import recorded_settings
@@ -100,7 +100,7 @@ def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: 
 
     from sbx import TQC
 
-    assert isinstance(training.load_policy(run.final_model, "cpu", "sbx"), TQC)
+    assert isinstance(learner.load_policy(run.final_model, "cpu", "sbx"), TQC)
     checkpoint = run.latest_checkpoint()
     assert checkpoint.name == "step_0000001500"
     with open(checkpoint / "rng.pkl", "rb") as file:

@@ -217,6 +217,53 @@ def test_the_checker_finds_a_cycle_hidden_in_a_function_and_under_type_checking(
     assert layers(graph) == [["pkg", "pkg.b"], ["pkg.a"], ["pkg.c"]]
 
 
+#: The layers of ``baselines``, lowest first (:mod:`baselines`' docstring says what each holds). A module
+#: imports from its own layer, the layers below it and the shared modules only: the agent knows nothing of run
+#: directories, specs or the leaderboard, and the library nothing of the command line.
+BASELINES_LAYERS = {
+    "shared": {"baselines", "baselines.errors", "baselines.commands"},  # commands: the registration helpers
+    "agent": {
+        f"baselines.{name}"
+        for name in (
+            "allocator curriculum envs evaluation hyperparams.tqc learner metrics mixed_precision network_init "
+            "presets prioritisation run_settings sbx_speedups strategies"
+        ).split()
+    },
+    "experiments": {
+        f"baselines.{name}"
+        for name in (
+            "agreement board_lock evidence evidence_checks executors grid kept_policy plotting provenance "
+            "run_spec rundir seed_table statistics study_results training transfer leaderboard.add "
+            "leaderboard.chosen leaderboard.render leaderboard.reproduce leaderboard.specs leaderboard.table "
+            "leaderboard.verify"
+        ).split()
+    },
+    "commands": {
+        f"baselines.{name}"
+        for name in (
+            "commands.evaluate commands.plot commands.train leaderboard leaderboard.__main__ leaderboard.cli "
+            "study sweep"
+        ).split()
+    },
+}
+
+
+def test_the_baselines_layers_point_one_way():
+    modules = module_files(ROOT, ["baselines"])
+    layer_of = {module: layer for layer, members in BASELINES_LAYERS.items() for module in members}
+    assert sorted(set(modules) - set(layer_of)) == [], "put the new modules into a layer of BASELINES_LAYERS"
+    assert sorted(set(layer_of) - set(modules)) == [], "BASELINES_LAYERS names modules that do not exist"
+    rank = {layer: n for n, layer in enumerate(BASELINES_LAYERS)}
+    upward = [
+        f"{edge.source} ({layer_of[edge.source]}) imports {edge.target} ({layer_of[edge.target]}) at {edge.line}"
+        for edge in import_edges(modules)
+        if edge.source != edge.target
+        and layer_of[edge.target] != "shared"
+        and rank[layer_of[edge.target]] > rank[layer_of[edge.source]]
+    ]
+    assert not upward, "\n".join(upward)
+
+
 if __name__ == "__main__":
     for package in PACKAGES:
         found = module_files(ROOT, [package])
@@ -226,3 +273,5 @@ if __name__ == "__main__":
         print(f"{package}, lowest floor first:")
         for level, members in enumerate(layers(package_graph)):
             print(f"  {level}: {', '.join(members)}")
+    for layer, members in BASELINES_LAYERS.items():
+        print(f"baselines {layer}: {', '.join(sorted(m.removeprefix('baselines.') for m in members))}")

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import training
+from baselines import learner, training
 from baselines.commands import train
 from baselines.errors import UserError
 from baselines.network_init import torch_style_params, use_network_init
@@ -71,9 +71,9 @@ def test_sbx_with_torch_init_starts_from_sb3s_distribution_layer_by_layer() -> N
     """Every dense layer of an sbx TQC with ``network_init="torch"`` has the spread of the same layer of an
     sb3 TQC of the same preset (PyTorch's own initialisation), and flax's differs from it."""
     env = training._train_env(CONFIG)
-    sb3 = training.build_model(CONFIG, env, "cpu", None, "sb3")
+    sb3 = learner.build_agent(env, CONFIG.strategy, CONFIG.preset, CONFIG.seed, "sb3", "cpu")
     torch_layers = [m for m in sb3.policy.modules() if type(m).__name__ == "Linear"]
-    sbx = training.build_model(CONFIG, env, "cpu", None, "sbx")
+    sbx = learner.build_agent(env, CONFIG.strategy, CONFIG.preset, CONFIG.seed, "sbx", "cpu")
     flax_actor = _layers(sbx.policy.actor_state.params)
     use_network_init(sbx, "torch", "sbx", seed=0)
     networks = [_layers(getattr(sbx.policy, name).params) for name in ("actor_state", "qf1_state", "qf2_state")]
@@ -94,7 +94,7 @@ def test_sbx_with_torch_init_starts_from_sb3s_distribution_layer_by_layer() -> N
     assert all(not np.any(layer["bias"]) for layer in flax_actor.values())  # sbx's own: zero biases
     for name in ("qf1_state", "qf2_state"):  # the targets start equal to the critics, as at construction
         assert _equal(getattr(sbx.policy, name).params, getattr(sbx.policy, name).target_params)
-    rebuilt = training.build_model(CONFIG, env, "cpu", None, "sbx")
+    rebuilt = learner.build_agent(env, CONFIG.strategy, CONFIG.preset, CONFIG.seed, "sbx", "cpu")
     use_network_init(rebuilt, "torch", "sbx", seed=0)
     assert _equal(rebuilt.policy.actor_state.params, sbx.policy.actor_state.params)  # the seed decides
     env.close()
@@ -112,7 +112,7 @@ def _equal(params, others) -> bool:
 @needs_sbx
 def test_flax_init_keeps_sbxs_own_and_bad_values_are_refused() -> None:
     env = training._train_env(CONFIG)
-    sbx = training.build_model(CONFIG, env, "cpu", None, "sbx")
+    sbx = learner.build_agent(env, CONFIG.strategy, CONFIG.preset, CONFIG.seed, "sbx", "cpu")
     before = sbx.policy.actor_state.params
     use_network_init(sbx, "flax", "sbx", seed=0)
     assert _equal(before, sbx.policy.actor_state.params)

@@ -119,7 +119,7 @@ def test_saved_model_does_not_name_the_speedups(tmp_path: Path) -> None:
     """A model saved with the speed-ups names neither them nor their class, and loads as a plain sbx TQC."""
     from sbx import TQC
 
-    from baselines.training import load_policy
+    from baselines.learner import load_policy
 
     model = _model(speedups=True)
     model.save(tmp_path / "model.zip")

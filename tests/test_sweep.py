@@ -173,7 +173,8 @@ def test_paper_grid_dry_run_and_overrides(tmp_path, capsys):
     assert "160 runs: 160 new, 0 resume, 0 done, 0 conflict" in out
     assert "env steps: 160000000 in all, 160000000 left to train" in out
     # 1.6e8 steps at 3.3 steps/s (paper, sbx, float32), 2 jobs: 2.42e7 s
-    assert "estimated wall time: 280.6 days at 3.3 env steps/s per run (a rough default for preset paper, sbx" in out
+    rough = "estimated wall time: 280.6 days at 3.3 env steps/s per run (a rough default for preset paper, sbx"
+    assert rough in out
     assert "new      PandaFlip-v0/next_future/d0.05/seed9" in out
     flags = ["--seeds", "0", "--envs", "PandaPush-v0", "--timesteps", "5000", "--preset", "small"]
     assert sweep.main(["--grid", paper, "--out", str(tmp_path), "--dry-run", "--jobs", "1", *flags]) == 0

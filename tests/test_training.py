@@ -16,8 +16,9 @@ import pytest
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
 from baselines.commands import train
+from baselines.learner import load_policy
 from baselines.rundir import RunDir
-from baselines.training import checkpoint_step, load_policy
+from baselines.training import checkpoint_step
 from panda_precision_bench.fingerprint import BRIDGE_FILE
 
 

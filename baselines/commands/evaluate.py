@@ -73,9 +73,9 @@ def _model(run_dir: RunDir, device: str, trusted: bool) -> tuple[Any, Path]:
     unpickled or executed. A run from before policies were kept has only SB3 model files, which are pickles
     and are loaded (with the run's plugins) only where ``trusted`` (``--trust-model-file``) says the run is
     the user's own."""
+    from baselines.learner import load_policy
     from baselines.run_settings import recorded_settings
     from baselines.strategies import load_plugins
-    from baselines.training import load_policy
     from baselines.transfer import kept_model
 
     config = run_dir.read_config()

@@ -101,12 +101,12 @@ def _train(args: argparse.Namespace) -> int:
 
     import torch
 
-    from baselines import training
+    from baselines import learner, training
 
     apply_malloc(args.malloc)  # before the model's buffers are allocated
     torch.set_num_threads(args.torch_threads)
     if backend == "sbx":  # before jax's backend starts (at its first computation)
-        training.limit_jax_threads(args.torch_threads)
+        learner.limit_jax_threads(args.torch_threads)
 
     try:
         if args.resume:

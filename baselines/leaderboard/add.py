@@ -24,11 +24,11 @@ from baselines.kept_policy import load_policy_arrays, policy_digest, read_policy
 from baselines.leaderboard.render import render_outputs
 from baselines.leaderboard.specs import load_spec, spec_mismatches
 from baselines.leaderboard.table import is_dirty
+from baselines.learner import build_policy
 from baselines.provenance import dynamics
 from baselines.run_settings import recorded_settings
 from baselines.run_spec import RunSpec
 from baselines.rundir import RunDir
-from baselines.training import build_policy
 
 __all__ = ["add_runs", "validate_runs"]
 
@@ -42,7 +42,8 @@ def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
     if "policy_sha256" not in evaluations[0]:
         return [f"{run.path}: evaluations: no kept policies (a run of an older ppb train): retrain it to add it"]
     config = RunSpec.from_json({**doc["config"], **recorded_settings(doc["provenance"])})  # checked by now
-    model = build_policy(config, config.settings, device)
+    thresholds = (config.distance_threshold, config.rotation_threshold)
+    model = build_policy(config.env_id, thresholds, config.preset, config.seed, config.settings, device)
     env = make_eval_env(config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold)
     try:
         for index, evaluation in enumerate(evaluations):
