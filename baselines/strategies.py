@@ -54,6 +54,7 @@ A new strategy is a subclass registered under a name; it is then usable everywhe
 
 from __future__ import annotations
 
+import copy
 import importlib
 import importlib.util
 import sys
@@ -182,15 +183,11 @@ class FutureHerReplayBuffer(HerReplayBuffer):
         batch_indices, env_indices = self._sample_transitions(n_candidates + batch_size - n_relabelled)
         real = self._get_real_samples(batch_indices[n_candidates:], env_indices[n_candidates:], env)
         pool_batch, pool_env = batch_indices[:n_candidates], env_indices[:n_candidates]
+        goals = self._sample_goals(pool_batch, pool_env)
         if n_candidates > n_relabelled:
-            goals = self._sample_goals(pool_batch, pool_env)
             keep = np.asarray(self._select_relabelled(goals, pool_batch, pool_env, n_relabelled))
-            pool_batch, pool_env = pool_batch[keep], pool_env[keep]
-            self._chosen_goals = goals[keep]  # SB3's _get_virtual_samples asks _sample_goals for them
-        try:
-            relabelled = self._get_virtual_samples(pool_batch, pool_env, env)
-        finally:
-            self._chosen_goals = None
+            pool_batch, pool_env, goals = pool_batch[keep], pool_env[keep], goals[keep]
+        relabelled = self._relabelled_samples(pool_batch, pool_env, goals, env)
         return DictReplayBufferSamples(
             observations={
                 key: th.cat((real.observations[key], relabelled.observations[key])) for key in real.observations
@@ -204,14 +201,37 @@ class FutureHerReplayBuffer(HerReplayBuffer):
             rewards=th.cat((real.rewards, relabelled.rewards)),
         )
 
+    def _relabelled_samples(
+        self, batch_indices: np.ndarray, env_indices: np.ndarray, goals: np.ndarray, env: VecNormalize | None
+    ) -> DictReplayBufferSamples:
+        """The transitions at ``batch_indices``, ``env_indices`` with desired goal ``goals`` and the rewards the
+        env computes for them: SB3's ``_get_virtual_samples`` with the goals given instead of drawn inside it
+        (its draw comes first there too, so the random numbers consumed are the same)."""
+        obs = {key: obs[batch_indices, env_indices, :] for key, obs in self.observations.items()}
+        next_obs = {key: obs[batch_indices, env_indices, :] for key, obs in self.next_observations.items()}
+        if self.copy_info_dict:
+            infos = copy.deepcopy(self.infos[batch_indices, env_indices])
+        else:
+            infos = [{} for _ in range(len(batch_indices))]
+        obs["desired_goal"] = next_obs["desired_goal"] = goals
+        if self.env is None:
+            raise RuntimeError("a HER buffer needs its VecEnv to compute the rewards of relabelled transitions")
+        # r_t depends on s_{t+1}: the reward of the next achieved goal against the new desired goal
+        (rewards,) = self.env.env_method("compute_reward", next_obs["achieved_goal"], goals, infos, indices=[0])
+        obs, next_obs = self._normalize_obs(obs, env), self._normalize_obs(next_obs, env)
+        dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
+        return DictReplayBufferSamples(
+            observations={key: self.to_torch(value) for key, value in obs.items()},
+            actions=self.to_torch(self.actions[batch_indices, env_indices]),
+            next_observations={key: self.to_torch(value) for key, value in next_obs.items()},
+            dones=self.to_torch(dones).reshape(-1, 1),
+            rewards=self.to_torch(self._normalize_reward(rewards.astype(np.float32).reshape(-1, 1), env)),
+        )
+
     # --- plug-in point (b): the goal positions -----------------------------------------------------------
 
     def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
-        """Return one relabelled goal per sampled transition (``next_achieved_goal`` at the chosen position),
-        or the goals point (c) has already chosen for them."""
-        chosen = getattr(self, "_chosen_goals", None)
-        if chosen is not None:
-            return chosen
+        """Return one relabelled goal per sampled transition (``next_achieved_goal`` at the chosen position)."""
         ep_start = self.ep_start[batch_indices, env_indices]
         ep_length = self.ep_length[batch_indices, env_indices]
         current = (batch_indices - ep_start) % self.buffer_size
