@@ -105,7 +105,7 @@ def test_console_script_lists_the_core_and_the_plugged_in_commands():
     result = subprocess.run([ppb, "--help"], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     listed = re.findall(r"^    (\w+) ", result.stdout, re.M)
-    assert listed[:2] == ["envs", "demo"] and set(listed[2:]) == {"train", "eval", "plot", "sweep"}
+    assert listed[:2] == ["envs", "demo"] and set(listed[2:]) == {"train", "eval", "plot", "sweep", "study"}
     demo = subprocess.run([ppb, "demo", "--help"], capture_output=True, text=True)
     assert demo.returncode == 0 and "--distance-threshold" in demo.stdout
 

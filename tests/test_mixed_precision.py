@@ -281,5 +281,6 @@ def test_sbx_bfloat16_run_records_its_dtype_and_resumes_with_it(tmp_path: Path) 
     env = training._train_env(run.read_config())
     model, _ = training.load_checkpoint(run, env, "cpu")  # resuming applies it again
     env.close()
-    assert type(model).__name__ == "TQCBFloat16Matmuls" and type(model).__module__ == "baselines.mixed_precision"
-    assert type(model).__mro__[1].__module__.startswith("sbx")
+    classes = type(model).__mro__  # the bfloat16 agent, under the acting speed-up's class (sbx_speedups)
+    assert any(c.__name__ == "TQCBFloat16Matmuls" and c.__module__ == "baselines.mixed_precision" for c in classes)
+    assert any(c.__module__.startswith("sbx.") for c in classes)
