@@ -74,17 +74,14 @@ def algorithm_class(backend: str) -> type:
 
 def limit_jax_threads(threads: int) -> dict[str, str]:
     """Limit the CPU threads of XLA (the sbx backend) to ``threads``; to be called before jax's CPU backend
-    starts (at its first computation), since XLA reads these variables then. Importing jax before is fine (and
-    happens: with jax installed, panda_precision_bench's controller imports it through mink and qpsolvers).
+    starts (at its first computation), since XLA reads these variables then. Importing jax before is fine.
     Returns what it set.
 
-    * ``PJRT_NPROC``: the size of the PJRT CPU client's intra-op thread pool, which by default has one thread
-      per core. This is what limits jax 0.10 (measured: a jitted matmul loop uses 1.0 core with
-      ``PJRT_NPROC=1``, 2.0 cores without it on the 2-core machine).
-    * ``XLA_FLAGS=--xla_cpu_multi_thread_eigen=false`` (for one thread): Eigen's multi-threaded kernels off.
-      jax 0.10's CPU runtime accepts the flag but no longer threads through Eigen (measured: no effect alone),
-      older jaxlibs do; it is set for them. The often quoted ``intra_op_parallelism_threads=1`` is a TensorFlow
-      option, not an XLA flag, and is not set.
+    * ``PJRT_NPROC``: the size of the PJRT CPU client's intra-op thread pool (by default one thread per core),
+      which is what bounds the threads of jax's CPU runtime.
+    * ``XLA_FLAGS=--xla_cpu_multi_thread_eigen=false`` (for one thread): Eigen's multi-threaded kernels off,
+      for jaxlibs whose CPU runtime still threads through Eigen. (``intra_op_parallelism_threads`` is a
+      TensorFlow option, not an XLA flag, and is not set.)
     """
     bridge = sys.modules.get("jax._src.xla_bridge")
     if bridge is not None and getattr(bridge, "_backends", None):
