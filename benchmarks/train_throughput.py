@@ -335,8 +335,8 @@ one gradient step (`gradient_step_flops`: per sample 4 actor and `7 n_critics` c
 backward pass counting two, matrix products only). A preset near its limit is bound by its products
 (`paper`); one far below it by everything else: Python, the env, the replay buffer (`small`, `push_cpu`),
 which is where sbx's compiled update gains most. `ppb sweep --dry-run` estimates a grid's wall time from
-one-thread rates (`THROUGHPUT` in `baselines/sweep.py`): measure a machine with this script before planning
-a grid on it. The sampling table, where measured, times each strategy's `sample()` and goal selection on
+the rate its trained runs recorded, or before any has trained from rough one-thread rates
+(`ROUGH_THROUGHPUT` in `baselines/sweep.py`). The sampling table, where measured, times each strategy's `sample()` and goal selection on
 buffers holding the same transitions, against the first strategy (`future`).
 """
 
