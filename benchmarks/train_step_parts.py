@@ -8,7 +8,7 @@ with each part wrapped in a timer:
   ``wait`` (until its results are ready, where the computation finishes);
 * ``sample``: the HER buffer's ``sample`` (goal relabelling and the batch gathered as torch tensors);
 * ``train, rest``: the rest of ``TQC.train`` (the batch converted to NumPy, learning-rate updates, logging);
-* ``predict``: the policy's action for the next env step; ``env``: the env step itself;
+* ``predict``: the agent's action for the next env step; ``env``: the env step itself;
 * ``collect, rest``: the rest of SB3's rollout collection (buffer insertion, callbacks).
 
 What is left of the loop is SB3's bookkeeping. The update's share bounds what removing everything around it can
@@ -45,16 +45,13 @@ def step_parts(env_id: str, preset_name: str, strategy: str, steps: int, warmup:
     import torch
 
     from baselines.envs import make_goal_vec_env, task_spec
-    from baselines.learner import algorithm_class
+    from baselines.learner import build_agent
     from baselines.presets import get_preset
-    from baselines.strategies import get_strategy
 
     torch.set_num_threads(1)
     preset, spec = get_preset(preset_name), task_spec(env_id)
     env = make_goal_vec_env(env_id, 1, spec.distance_threshold, spec.rotation_threshold)
-    model = algorithm_class("sbx")(
-        "MultiInputPolicy", env, seed=0, **preset.tqc_kwargs(get_strategy(strategy), "sbx")
-    )
+    model = build_agent(env, strategy, preset_name, 0, "sbx", "cpu")  # as ppb train builds it
     model.learn(preset.learning_starts + warmup)
     totals: collections.Counter = collections.Counter()
     update = type(model)._train
@@ -71,7 +68,7 @@ def step_parts(env_id: str, preset_name: str, strategy: str, steps: int, warmup:
     model._train = timed_update
     model.replay_buffer.sample = _timed(totals, "sample", model.replay_buffer.sample)
     model.train = _timed(totals, "train", model.train)
-    model.policy.predict = _timed(totals, "predict", model.policy.predict)
+    model.predict = _timed(totals, "predict", model.predict)
     model.collect_rollouts = _timed(totals, "collect", model.collect_rollouts)
     env.step = _timed(totals, "env", env.step)
     start = time.perf_counter()
