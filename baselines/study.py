@@ -157,21 +157,22 @@ def study_specs(board: Path, study: Study, write: bool) -> list[tuple[str, RunSp
     return chosen
 
 
-def current_entry(board: Path, name: str, env_id: str) -> Entry | None:
-    """The entry that spec ``name`` added on today's dynamics, if any."""
+def current_entries(board: Path, study: Study) -> dict[str, Entry]:
+    """By spec name, the entries on the board on today's dynamics of the study's env (read once per call)."""
     from baselines.provenance import dynamics
 
-    today = dynamics(env_id)["dynamics_fingerprint"]
+    today = dynamics(study.env_id)["dynamics_fingerprint"]
     entries, _ = read_entries(board / "evidence")
-    found = [e for e in entries if e.spec == name and not e.stale and e.key["dynamics_fingerprint"] == today]
-    return found[0] if found else None
+    current = [e for e in entries if not e.stale and e.key["dynamics_fingerprint"] == today]
+    return {entry.spec: entry for entry in reversed(current)}  # the first of a spec's, as sorted on disk
 
 
 def missing_seeds(board: Path, study: Study, specs: Sequence[tuple[str, RunSpec]]) -> dict[str, list[int]]:
     """Per spec, the study's seeds that its current entry lacks (all of them where it has none)."""
+    entries = current_entries(board, study)
     found = {}
     for name, _ in specs:
-        entry = current_entry(board, name, study.env_id)
+        entry = entries.get(name)
         held = set() if entry is None else {doc["config"]["seed"] for doc in entry.seeds}
         found[name] = [seed for seed in study.seeds if seed not in held]
     return found
@@ -196,9 +197,10 @@ def outputs_dir(board: Path, study: Study) -> Path:
 
 def write_outputs(board: Path, study: Study, specs: Sequence[tuple[str, RunSpec]]) -> Path:
     """The figure and the table (markdown and CSV) of the study from the board's evidence; their folder."""
+    entries = current_entries(board, study)
     cells, absent = [], []
     for name, run in specs:
-        entry = current_entry(board, name, study.env_id)
+        entry = entries.get(name)
         held = entry is not None and any(doc["config"]["seed"] in study.seeds for doc in entry.seeds)
         if held:
             cells.append(cell_of(entry, run.timesteps, study.seeds))
