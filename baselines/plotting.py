@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -16,7 +19,14 @@ from baselines.evaluation import EvalResult  # noqa: E402
 from baselines.metrics import LearningCurve, mean_std_curve  # noqa: E402
 from baselines.rundir import RunDir  # noqa: E402
 
-__all__ = ["plot_curve_panel", "plot_learning_curves", "plot_precision_curve", "save_figure", "seeds_label"]
+__all__ = [
+    "data_digest",
+    "plot_curve_panel",
+    "plot_learning_curves",
+    "plot_precision_curve",
+    "save_figure",
+    "seeds_label",
+]
 
 
 def seeds_label(count: int) -> str:
@@ -51,6 +61,13 @@ def save_figure(figure, out: Path, description: str | None = None) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120, metadata={"Description": description} if description else None)
     plt.close(figure)
+
+
+def data_digest(title: str, shown: Any) -> str:
+    """What a generated figure carries in its ``Description``: the SHA-256 of its title and of the JSON data it
+    shows, which ``verify`` recomputes from the evidence."""
+    text = json.dumps({"title": title, "shown": shown}, sort_keys=True)
+    return "data sha256 " + hashlib.sha256(text.encode()).hexdigest()
 
 
 def png_description(path: Path) -> str | None:

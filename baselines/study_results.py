@@ -9,9 +9,7 @@ and the table says how many seeds reached the level. Every interval is a 95% boo
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -168,12 +166,6 @@ def figure_data(cells: Sequence[Cell]) -> dict[str, dict[str, list[list[float]]]
     }
 
 
-def data_digest(title: str, data: Any) -> str:
-    """The ``Description`` a study figure carries: the SHA-256 of what it shows."""
-    text = json.dumps({"title": title, "shown": data}, sort_keys=True)
-    return "data sha256 " + hashlib.sha256(text.encode()).hexdigest()
-
-
 def plot_study(
     data: dict[str, dict[str, list[list[float]]]], thresholds: Sequence[float], title: str, out: Path
 ) -> None:
@@ -181,7 +173,7 @@ def plot_study(
     with its 95% interval per strategy."""
     import matplotlib.pyplot as plt
 
-    from baselines.plotting import save_figure
+    from baselines.plotting import data_digest, save_figure
 
     figure, axes = plt.subplots(1, len(data), figsize=(4.2 * len(data), 3.6))
     ticks = [t * 1000 for t in thresholds]

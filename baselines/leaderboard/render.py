@@ -3,8 +3,6 @@
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -31,7 +29,7 @@ from baselines.leaderboard.table import (
     rows_from_entries,
 )
 from baselines.metrics import LearningCurve
-from baselines.plotting import plot_curve_panel, seeds_label
+from baselines.plotting import data_digest, plot_curve_panel, seeds_label
 from baselines.run_settings import new_run_settings, settings_label
 from baselines.rundir import atomic_write_text
 from baselines.statistics import plot_performance_profiles, pooled_improvement, pooled_iqm
@@ -221,8 +219,7 @@ class Figure:
             }
         else:
             shown = {name: [np.asarray(v).tolist() for v in tasks] for name, tasks in (self.scores or {}).items()}
-        text = json.dumps({"title": self.title, "shown": shown}, sort_keys=True)
-        return "data sha256 " + hashlib.sha256(text.encode()).hexdigest()
+        return data_digest(self.title, shown)
 
 
 def generated_figures(entries: Sequence[Entry], pools: dict[str, Pool]) -> list[Figure]:
