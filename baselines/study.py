@@ -215,15 +215,21 @@ def write_outputs(board: Path, study: Study, specs: Sequence[tuple[str, RunSpec]
     return out
 
 
-def paste_table(readme: Path, study: Study, board: Path) -> None:
-    """Replace the text between ``<!-- BEGIN study:NAME -->`` and ``<!-- END study:NAME -->`` in ``readme`` by
-    the study's table (``precision.md``)."""
-    begin, end = f"<!-- BEGIN study:{study.name} -->\n", f"\n<!-- END study:{study.name} -->"
+def readme_markers(study: Study, kind: str = "precision") -> tuple[str, str]:
+    """The README markers a study's table goes between: ``study:NAME`` for the precision table,
+    ``study:NAME:transfer`` for the transfer table."""
+    tag = f"study:{study.name}" + ("" if kind == "precision" else f":{kind}")
+    return f"<!-- BEGIN {tag} -->\n", f"\n<!-- END {tag} -->"
+
+
+def paste_table(readme: Path, study: Study, board: Path, kind: str = "precision") -> None:
+    """Replace the text between :func:`readme_markers` in ``readme`` by the study's ``KIND.md`` table."""
+    begin, end = readme_markers(study, kind)
     text = readme.read_text(encoding="utf-8")
     if begin not in text or end not in text:
         raise UserError(f"{readme} has no {begin.strip()} ... {end.strip()} markers to paste the table between")
     head, rest = text.split(begin, 1)
-    table = (outputs_dir(board, study) / "precision.md").read_text(encoding="utf-8").strip()
+    table = (outputs_dir(board, study) / f"{kind}.md").read_text(encoding="utf-8").strip()
     atomic_write_text(readme, head + begin + table + end + rest.split(end, 1)[1])
 
 
@@ -276,7 +282,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--allow-dirty", action="store_true", help="add runs trained from an uncommitted tree")
     parser.add_argument(
-        "--readme", metavar="FILE", help="paste the table between the file's <!-- BEGIN/END study:NAME --> markers"
+        "--readme", metavar="FILE", help="paste the table between the file's <!-- BEGIN/END study:NAME --> markers "
+        "(transfer: study:NAME:transfer)",
     )
     parser.add_argument(
         "--episodes", type=int, default=50, help="transfer: held-out episodes per run (default 50)"
@@ -316,6 +323,8 @@ def _study(args: argparse.Namespace) -> int:
     board = Path(args.board)
     if args.kind == "transfer":
         print(f"wrote {write_transfer_table(board, study, Path(args.runs_root), args.episodes)}")
+        if args.readme:
+            paste_table(Path(args.readme), study, board, "transfer")
     elif args.outputs_only:
         print(f"wrote {write_outputs(board, study, study_specs(board, study, write=False))}")
         if args.readme:

@@ -191,3 +191,25 @@ def test_the_committed_study_outputs_are_what_the_evidence_gives(tmp_path: Path)
         "\n<!-- END study:reach_precision -->"
     )[0]
     assert block.strip() == (committed / "precision.md").read_text().strip(), "the README's study table is stale"
+
+
+def test_the_committed_transfer_table_evaluates_the_boards_final_policies() -> None:
+    # The transfer table is computed from local runs, not from the evidence; what ties it to the board is each
+    # row's policy digest, which must be the one the same run's last evaluation records.
+    loaded = study.load_study(json.loads((BOARD / "grids" / "reach_precision.json").read_text()), "reach_precision")
+    committed = study.outputs_dir(BOARD, loaded)
+    with (committed / "transfer.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert rows
+    final_policies = {}
+    for path in (BOARD / "evidence").glob("PandaReach-v0_*/seed*.json"):
+        seed = json.loads(path.read_text())
+        config, last = seed["config"], seed["evaluations"][-1]
+        if "policy_sha256" in last:
+            final_policies[last["policy_sha256"]] = (config["strategy"], config["distance_threshold"], config["seed"])
+    for row in rows:
+        labels = (row["strategy"], float(row["trained_at_m"]), int(row["seed"]))
+        assert final_policies.get(row["policy_sha256"]) == labels, f"transfer row {labels}: not a final policy"
+    readme = (BOARD.parent / "README.md").read_text()
+    begin, end = study.readme_markers(loaded, "transfer")
+    assert readme.split(begin)[1].split(end)[0].strip() == (committed / "transfer.md").read_text().strip()
