@@ -282,8 +282,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--allow-dirty", action="store_true", help="add runs trained from an uncommitted tree")
     parser.add_argument(
-        "--readme", metavar="FILE", help="paste the table between the file's <!-- BEGIN/END study:NAME --> markers "
-        "(transfer: study:NAME:transfer)",
+        "--readme",
+        metavar="FILE",
+        help="paste the table between the file's <!-- BEGIN/END study:NAME[:transfer] --> markers",
     )
     parser.add_argument(
         "--episodes", type=int, default=50, help="transfer: held-out episodes per run (default 50)"

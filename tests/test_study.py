@@ -196,7 +196,8 @@ def test_the_committed_study_outputs_are_what_the_evidence_gives(tmp_path: Path)
 def test_the_committed_transfer_table_evaluates_the_boards_final_policies() -> None:
     # The transfer table is computed from local runs, not from the evidence; what ties it to the board is each
     # row's policy digest, which must be the one the same run's last evaluation records.
-    loaded = study.load_study(json.loads((BOARD / "grids" / "reach_precision.json").read_text()), "reach_precision")
+    grid = json.loads((BOARD / "grids" / "reach_precision.json").read_text())
+    loaded = study.load_study(grid, "reach_precision")
     committed = study.outputs_dir(BOARD, loaded)
     with (committed / "transfer.csv").open() as handle:
         rows = list(csv.DictReader(handle))
@@ -206,7 +207,8 @@ def test_the_committed_transfer_table_evaluates_the_boards_final_policies() -> N
         seed = json.loads(path.read_text())
         config, last = seed["config"], seed["evaluations"][-1]
         if "policy_sha256" in last:
-            final_policies[last["policy_sha256"]] = (config["strategy"], config["distance_threshold"], config["seed"])
+            labels = (config["strategy"], config["distance_threshold"], config["seed"])
+            final_policies[last["policy_sha256"]] = labels
     for row in rows:
         labels = (row["strategy"], float(row["trained_at_m"]), int(row["seed"]))
         assert final_policies.get(row["policy_sha256"]) == labels, f"transfer row {labels}: not a final policy"
