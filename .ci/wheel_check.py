@@ -20,7 +20,12 @@ for asset in ("assets/scene.xml", "fingerprint_bridge.json", "py.typed"):
     assert (package / asset).is_file(), f"the wheel lacks panda_precision_bench/{asset}"
 # The baselines are in the wheel too, but need their extra to import: find their files without importing them.
 (baselines,) = importlib.util.find_spec("baselines").submodule_search_locations
-for asset in ("templates/leaderboard_head.md", "hyperparams/tqc.py"):
+assets = (
+    "experiments/leaderboard/templates/leaderboard_head.md",
+    "agent/hyperparams/tqc.py",
+    "hyperparams/tqc.py",  # the alias at the path rl-zoo3 users were told
+)
+for asset in assets:
     assert (Path(baselines) / asset).is_file(), f"the wheel lacks baselines/{asset}"
 for env_id in TASKS:
     env = gym.make(env_id)

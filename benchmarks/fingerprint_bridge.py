@@ -45,8 +45,8 @@ import gymnasium as gym
 import numpy as np
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
-from baselines.provenance import package_versions
-from baselines.rundir import atomic_write_text
+from baselines.experiments.provenance import package_versions
+from baselines.experiments.rundir import atomic_write_text
 from panda_precision_bench.assets import DESCRIPTION_VARIABLE, _installed_description_dir
 from panda_precision_bench.fingerprint import (
     BRIDGE_FILE,

@@ -26,8 +26,8 @@ import numpy as np
 from tqdm import tqdm
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
-from baselines.provenance import cpu_model, package_versions
-from baselines.rundir import atomic_write_text
+from baselines.experiments.provenance import cpu_model, package_versions
+from baselines.experiments.rundir import atomic_write_text
 from panda_precision_bench.arguments import positive_int
 from panda_precision_bench.fingerprint import DYNAMICS_PACKAGES, Component, fingerprint_components, fingerprint_of
 from panda_precision_bench.registry import TASKS

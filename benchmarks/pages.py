@@ -49,7 +49,7 @@ VERSIONED = ("mujoco", "mink", "daqp", "numpy", "gymnasium", "panda-gym", "torch
 def machine() -> dict[str, Any]:
     """The machine a measurement runs on: CPU model, core count, the cores this process may run on (a
     ``taskset`` shows there), the thread variables that change rates, and the platform."""
-    from baselines.provenance import cpu_model
+    from baselines.experiments.provenance import cpu_model
 
     affinity = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
     return {
@@ -75,7 +75,7 @@ def command_line(script: str, argv: Sequence[str]) -> str:
 def new_record(script: str, argv: Sequence[str], settings: dict[str, Any], results: Any) -> dict[str, Any]:
     """A measurement record: what ran (script, command, settings), where and when (machine, UTC date,
     package versions, commit), and ``results``, the script's own layout."""
-    from baselines.provenance import git_commit, package_versions
+    from baselines.experiments.provenance import git_commit, package_versions
 
     versions = package_versions()
     return {

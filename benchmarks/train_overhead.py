@@ -1,4 +1,4 @@
-"""Training throughput with the sbx speed-ups (:mod:`baselines.sbx_speedups`) on and off, side by side, and
+"""Training throughput with the sbx speed-ups (:mod:`baselines.agent.sbx_speedups`) on and off, side by side, and
 the start-up of a ``ppb train`` run with a cold and a warm compilation cache.
 
 Throughput, in one process: a TQC + HER agent (sbx, one XLA and one torch thread) is trained through
@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from baselines.learner import limit_jax_threads
+from baselines.agent.learner import limit_jax_threads
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -39,10 +39,10 @@ ROOT = Path(__file__).resolve().parent.parent
 def _agent(env_id: str, preset_name: str, strategy: str) -> Any:
     import torch
 
-    from baselines.envs import make_goal_vec_env, task_spec
-    from baselines.learner import algorithm_class
-    from baselines.presets import get_preset
-    from baselines.strategies import get_strategy
+    from baselines.agent.envs import make_goal_vec_env, task_spec
+    from baselines.agent.learner import algorithm_class
+    from baselines.agent.presets import get_preset
+    from baselines.agent.strategies import get_strategy
 
     torch.set_num_threads(1)
     preset, spec = get_preset(preset_name), task_spec(env_id)
@@ -57,7 +57,7 @@ def throughput(env_id: str, preset_name: str, strategy: str, block: int, rounds:
     import jax
     import numpy as np
 
-    from baselines.sbx_speedups import with_fast_predict
+    from baselines.agent.sbx_speedups import with_fast_predict
 
     model = _agent(env_id, preset_name, strategy)
     plain = type(model)
@@ -129,7 +129,7 @@ def _run(cache: str, steps: int, out: Path, env_id: str, preset: str, strategy: 
 
 def startup(env_id: str, preset_name: str, strategy: str, rounds: int) -> dict[str, list[dict[str, float]]]:
     """Cold-cache, warm-cache and no-cache ``ppb train`` runs of ``learning_starts + 50`` steps, in rounds."""
-    from baselines.presets import get_preset
+    from baselines.agent.presets import get_preset
 
     steps = get_preset(preset_name).learning_starts + 50
     results: dict[str, list[dict[str, float]]] = {"cold": [], "warm": [], "off": []}

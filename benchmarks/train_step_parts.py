@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from baselines.learner import limit_jax_threads
+from baselines.agent.learner import limit_jax_threads
 
 
 def _timed(totals: collections.Counter, name: str, function: Callable[..., Any]) -> Callable[..., Any]:
@@ -44,9 +44,9 @@ def step_parts(env_id: str, preset_name: str, strategy: str, steps: int, warmup:
     import jax
     import torch
 
-    from baselines.envs import make_goal_vec_env, task_spec
-    from baselines.learner import build_agent
-    from baselines.presets import get_preset
+    from baselines.agent.envs import make_goal_vec_env, task_spec
+    from baselines.agent.learner import build_agent
+    from baselines.agent.presets import get_preset
 
     torch.set_num_threads(1)
     preset, spec = get_preset(preset_name), task_spec(env_id)

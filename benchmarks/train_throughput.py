@@ -4,10 +4,10 @@
    ``learning_starts`` random steps and ``--warmup`` training steps (untimed: sbx compiles its update there),
    then time ``--steps`` env steps with training (one gradient step per env step) and report env steps per
    second, side by side with the ``sbx / sb3`` ratio. Each backend trains once per ``--matmul-dtypes`` entry
-   (``float32``, and ``bfloat16``: :mod:`baselines.mixed_precision`, rows ``sb3+bfloat16`` and
+   (``float32``, and ``bfloat16``: :mod:`baselines.agent.mixed_precision`, rows ``sb3+bfloat16`` and
    ``sbx+bfloat16``), with each backend's bfloat16 / float32 ratio. ``--threads`` limits torch and XLA alike
-   (``baselines.learner.limit_jax_threads``); ``--malloc`` sets the heap as ``ppb train --malloc`` does
-   (:mod:`baselines.allocator`; a list compares settings side by side). Beside each rate: the FLOPs of one
+   (``baselines.agent.learner.limit_jax_threads``); ``--malloc`` sets the heap as ``ppb train --malloc`` does
+   (:mod:`baselines.agent.allocator`; a list compares settings side by side). Beside each rate: the FLOPs of one
    gradient step (:func:`gradient_step_flops`) and the share of the compute limit reached, the limit being the
    measured float32 matrix-product peak of the same threads divided by those FLOPs.
 2. Sampling: fill a HER buffer of each strategy of ``--strategies`` with the same random-policy transitions
@@ -41,15 +41,15 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.vec_env import VecEnv
 
-from baselines.allocator import MALLOC_CHOICES, apply_malloc
-from baselines.envs import make_goal_vec_env, task_spec
-from baselines.learner import build_agent, limit_jax_threads
-from baselines.mixed_precision import use_matmul_dtype
-from baselines.network_init import use_network_init
-from baselines.presets import get_preset
-from baselines.run_settings import DEFAULT_NETWORK_INIT
-from baselines.rundir import RunConfig
-from baselines.strategies import get_strategy
+from baselines.agent.allocator import MALLOC_CHOICES, apply_malloc
+from baselines.agent.envs import make_goal_vec_env, task_spec
+from baselines.agent.learner import build_agent, limit_jax_threads
+from baselines.agent.mixed_precision import use_matmul_dtype
+from baselines.agent.network_init import use_network_init
+from baselines.agent.presets import get_preset
+from baselines.agent.run_settings import DEFAULT_NETWORK_INIT
+from baselines.agent.strategies import get_strategy
+from baselines.experiments.rundir import RunConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from pages import add_page_arguments, load_record, new_record, page_head, publish  # noqa: E402
@@ -93,7 +93,7 @@ def training_throughput(
 ) -> dict[str, float]:
     """Env steps per second of ``backend`` (with ``matmul_dtype`` matrix products) while training (after
     ``learning_starts``) and while only collecting. The agent is built as ``ppb train`` builds it
-    (:func:`baselines.learner.build_agent`, then the default network initialisation and the matmul dtype)."""
+    (:func:`baselines.agent.learner.build_agent`, then the default network initialisation and the matmul dtype)."""
     config = run_config(env_id, preset_name, backend, matmul_dtype)
     preset = get_preset(preset_name)
     env = make_goal_vec_env(env_id, 1, config.distance_threshold, config.rotation_threshold)
@@ -322,11 +322,11 @@ PAGE_TITLE = "Training speed"
 PAGE_PROSE = """
 `benchmarks/train_throughput.py` builds each preset's agent as `ppb train` does (next_future, one env), on
 each backend (`sb3`, PyTorch; `sbx`, JAX) and matrix-product precision (`+bfloat16`: bfloat16 operands,
-float32 accumulation, `baselines/mixed_precision.py`), collects the preset's `learning_starts` random steps
+float32 accumulation, `baselines/agent/mixed_precision.py`), collects the preset's `learning_starts` random steps
 and a few untimed training steps (sbx compiles its update there), then times env steps with one gradient
 step each. A list of thread counts or heap settings (`--threads 1,2`, `--malloc reuse,default`) runs each
 setting in a process of its own, since XLA fixes its threads when it starts. The heap setting is `ppb train
---malloc` (`baselines/allocator.py`): `reuse` keeps freed memory mapped, so that XLA's per-step temporaries
+--malloc` (`baselines/agent/allocator.py`): `reuse` keeps freed memory mapped, so that XLA's per-step temporaries
 do not fault in afresh at every gradient step.
 
 Beside each rate, in brackets, its share of the *compute limit*: the float32 matrix-product peak measured in
@@ -336,7 +336,8 @@ backward pass counting two, matrix products only). A preset near its limit is bo
 (`paper`); one far below it by everything else: Python, the env, the replay buffer (`small`, `push_cpu`),
 which is where sbx's compiled update gains most. `ppb sweep --dry-run` estimates a grid's wall time from
 the rate its trained runs recorded, or before any has trained from rough one-thread rates
-(`ROUGH_THROUGHPUT` in `baselines/sweep.py`). The sampling table, where measured, times each strategy's `sample()` and goal selection on
+(`ROUGH_THROUGHPUT` in `baselines/commands/sweep.py`). The sampling table, where measured, times each
+strategy's `sample()` and goal selection on
 buffers holding the same transitions, against the first strategy (`future`).
 """
 

@@ -6,14 +6,14 @@ import sys
 
 import pytest
 
-from baselines.allocator import apply_malloc
+from baselines.agent.allocator import apply_malloc
 
 # Allocate, touch and free a 40 MB buffer (above glibc's largest mmap threshold, as some of XLA's temporaries of
 # a push_cpu gradient step are) ten times; print the minor page faults of the last nine.
 _PROGRAM = """
 import resource, sys
 import numpy as np
-from baselines.allocator import apply_malloc
+from baselines.agent.allocator import apply_malloc
 applied = apply_malloc(sys.argv[1])
 def touch():
     buffer = np.empty(40 * 2**20, dtype=np.uint8)

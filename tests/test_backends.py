@@ -12,12 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import executors, leaderboard, learner, sweep, training
-from baselines.commands import evaluate, train
-from baselines.presets import SMALL
-from baselines.run_settings import recorded_settings
-from baselines.rundir import RunDir
-from baselines.strategies import get_strategy
+from baselines.agent import learner
+from baselines.agent.presets import SMALL
+from baselines.agent.run_settings import recorded_settings
+from baselines.agent.strategies import get_strategy
+from baselines.commands import evaluate, leaderboard, sweep, train
+from baselines.experiments import executors, training
+from baselines.experiments.rundir import RunDir
 from tests.conftest import needs_sbx
 
 #: A tiny sbx run: 300 training steps past learning_starts (1000), 2 evaluation episodes.
@@ -69,7 +70,7 @@ def test_sweep_passes_the_backend_to_train(tmp_path: Path, monkeypatch: pytest.M
 
 def test_rl_zoo_conf_refuses_the_sbx_backend(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("PPB_BACKEND", "sbx")
-    conf = Path(training.__file__).parent / "hyperparams" / "tqc.py"
+    conf = Path(learner.__file__).parent / "hyperparams" / "tqc.py"
     with pytest.raises(ValueError, match="rl-zoo3 cannot drive that backend"):
         exec(conf.read_text(), {})
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from baselines.commands import evaluate, plot, train
-from baselines.rundir import RunDir
+from baselines.experiments.rundir import RunDir
 
 # 100 steps, all before learning starts: fast, and enough for checkpoints, metrics and a policy to evaluate.
 SHORT = ["--env", "PandaReach-v0", "--preset", "small", "--timesteps", "100", "--eval-freq", "50",
@@ -30,7 +30,7 @@ def test_a_run_directory_names_its_configuration_everywhere(short_run: RunDir) -
     assert (config["env_id"], config["strategy"], config["preset"]) == ("PandaReach-v0", "future", "small")
     assert config["distance_threshold"] == 0.05 and config["rotation_threshold"] is None  # the task's defaults
     assert config["preset_values"]["net_arch"] == [256, 256]
-    assert config["strategy_class"] == "baselines.strategies.FutureHerReplayBuffer"
+    assert config["strategy_class"] == "baselines.agent.strategies.FutureHerReplayBuffer"
     recorded = {"stable-baselines3", "sb3-contrib", "torch", "gymnasium", "mujoco", "mink", "daqp"}
     assert recorded <= config["versions"].keys()
     header, *lines = short_run.metrics_csv.read_text().splitlines()
@@ -138,7 +138,7 @@ def test_eval_defaults_to_the_precision_presets_thresholds() -> None:
         ("baselines.commands.train", "python -m baselines.commands.train"),
         ("baselines.commands.evaluate", "python -m baselines.commands.evaluate"),
         ("baselines.commands.plot", "python -m baselines.commands.plot"),
-        ("baselines.sweep", "python -m baselines.sweep"),
+        ("baselines.commands.sweep", "python -m baselines.sweep"),
         ("baselines.leaderboard", "python -m baselines.leaderboard"),
     ],
 )

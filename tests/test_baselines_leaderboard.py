@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import executors, leaderboard
-from baselines.commands import evaluate, train
+from baselines.agent.strategies import get_strategy
+from baselines.commands import evaluate, leaderboard, train
 from baselines.errors import UserError
-from baselines.evidence import (
+from baselines.experiments import executors
+from baselines.experiments.evidence import (
     Entry,
     entry_key,
     entry_name,
@@ -27,12 +28,11 @@ from baselines.evidence import (
     regroup_entries,
     write_entry,
 )
-from baselines.evidence_checks import check_evidence
-from baselines.leaderboard import chosen
-from baselines.leaderboard.reproduce import spec_run
-from baselines.provenance import LEADERBOARD_RECORDS, git_commit
-from baselines.rundir import RunDir
-from baselines.strategies import get_strategy
+from baselines.experiments.evidence_checks import check_evidence
+from baselines.experiments.leaderboard import chosen, chosen_entries, load_spec, summary_table, what_differs
+from baselines.experiments.leaderboard.reproduce import spec_run
+from baselines.experiments.provenance import LEADERBOARD_RECORDS, git_commit
+from baselines.experiments.rundir import RunDir
 
 #: A tiny protocol: 400 steps (before learning starts, so each run takes seconds), 3 episodes every 200.
 FLAGS = ["--env", "PandaReach-v0", "--strategy", "future", "--preset", "small", "--timesteps", "400",
@@ -144,7 +144,8 @@ def test_add_rejects_faked_incomplete_and_out_of_range_runs(
         cases.append((run, f"config.{field}: {message}"))
     relabelled = _copy(trained, "seed0", tmp_path / "relabelled")  # a future run called next_future
     _edit_config(relabelled, strategy="next_future")
-    cases.append((relabelled, "provenance.strategy_class: 'baselines.strategies.FutureHerReplayBuffer', but"))
+    trained_by = "'baselines.agent.strategies.FutureHerReplayBuffer'"
+    cases.append((relabelled, f"provenance.strategy_class: {trained_by}, but"))
     tuned = _copy(trained, "seed0", tmp_path / "tuned")  # other hyperparameters under the preset's name
     _edit_config(tuned, preset_values={**tuned.read_config_json()["preset_values"], "gamma": 0.5})
     cases.append((tuned, "provenance.preset_values:"))
@@ -221,7 +222,7 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
     (board / "specs" / "reach_sb3.json").write_text(json.dumps({**spec, "eval_episodes": 3, "backend": "sb3"}))
     assert _add(board, str(_copy(trained, "seed0", tmp_path / "sb3").path), "--spec", "reach_sb3") == 2
     assert "provenance.backend 'sbx' (spec: 'sb3')" in capsys.readouterr().err
-    run = spec_run(leaderboard.load_spec(board, "reach_sb3")[1].runs[0], tmp_path / "run")
+    run = spec_run(load_spec(board, "reach_sb3")[1].runs[0], tmp_path / "run")
     assert run.spec.backend == "sb3" and run.state == "new"
     for bad, message in (({"seeds": []}, "seeds must be"), ({"timesteps": -5}, "timesteps must be a positive"),
                          ({"preset": "huge"}, "unknown preset"), ({"typo": 1}, "unknown keys ['typo']"),
@@ -238,7 +239,7 @@ COMMITTED_SPECS = sorted((Path(__file__).resolve().parents[1] / "leaderboard" / 
 
 @pytest.mark.parametrize("path", COMMITTED_SPECS, ids=[path.stem for path in COMMITTED_SPECS])
 def test_every_committed_spec_is_valid(path: Path) -> None:
-    name, spec = leaderboard.load_spec(path.parents[1], path.stem)
+    name, spec = load_spec(path.parents[1], path.stem)
     assert name == path.stem and len(spec.runs) == len(spec.seeds) > 0
 
 
@@ -270,14 +271,14 @@ def test_matmul_dtype_names_its_own_entry_and_must_match_the_spec(
     assert "| sbx-bfloat16 |" in readme and "| sbx |" in readme
     assert leaderboard.main(["--dir", str(board), "verify"]) == 0
 
-    loaded = leaderboard.load_spec(board, "reach_bf16")[1].runs[0]
+    loaded = load_spec(board, "reach_bf16")[1].runs[0]
     flags = spec_run(loaded, tmp_path / "run").train_args()
     assert flags[flags.index("--matmul-dtype") + 1] == "bfloat16"
     with pytest.raises(UserError, match="matmul_dtype='float32', not 'bfloat16'"):
         spec_run(loaded, float32.path)  # a float32 run is never reused for a bfloat16 spec
     (board / "specs" / "bad.json").write_text(json.dumps({**spec, "matmul_dtype": "float16"}))
     with pytest.raises(UserError, match="matmul_dtype: unknown value 'float16'"):
-        leaderboard.load_spec(board, "bad")
+        load_spec(board, "bad")
 
 
 @pytest.mark.slow
@@ -330,7 +331,7 @@ def test_plot_writes_the_figure(trained: Path, tmp_path: Path) -> None:
 def test_seeds_tabulates_each_seed_of_the_chosen_entries_from_their_evidence(
     trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from baselines.seed_table import seed_table
+    from baselines.experiments.seed_table import seed_table
 
     board = _reach_specs(tmp_path, reach={"seeds": [0, 1], "timesteps": 400, "eval_freq": 200, "eval_episodes": 3})
     runs = [_copy(trained, f"seed{seed}", tmp_path) for seed in (1, 0)]
@@ -339,7 +340,7 @@ def test_seeds_tabulates_each_seed_of_the_chosen_entries_from_their_evidence(
     (name,) = (path.name for path in (board / "evidence").iterdir())
 
     # The table's numbers, on evidence whose success rates are set here (400 steps learn nothing).
-    (entry,) = leaderboard.chosen_entries(board, ["reach"])
+    (entry,) = chosen_entries(board, ["reach"])
     docs = copy.deepcopy(entry.seeds)
     for doc, (rates, final) in zip(docs, (([0.1, 0.95, 0.5], 0.3), ([0.0, 0.4, 0.4], 0.25)), strict=True):
         for evaluation, rate in zip(doc["evaluations"], rates, strict=True):
@@ -380,7 +381,7 @@ def test_seeds_tabulates_each_seed_of_the_chosen_entries_from_their_evidence(
     for doc in bf16:
         doc["provenance"]["matmul_dtype"] = "bfloat16"
     both = [entry, Entry("bf16", bf16, "", 0.9)]
-    labels = leaderboard.what_differs(both)[2]
+    labels = what_differs(both)[2]
     assert labels == ["sbx", "sbx-bfloat16"]
     rows = seed_table(both, labels=labels).splitlines()[2:]
     assert [row.split(" | ")[0] for row in rows] == ["| `future` (sbx)"] * 2 + ["| `future` (sbx-bfloat16)"] * 2
@@ -427,8 +428,8 @@ def test_verify_recomputes_every_row_and_fails_on_stale_dynamics_until_they_are_
 
     (figure,) = (board / "figures").glob("PandaReach-v0_*.png")  # a figure of other data in its place
     original = figure.read_bytes()
-    from baselines.metrics import LearningCurve
-    from baselines.plotting import plot_curve_panel
+    from baselines.agent.metrics import LearningCurve
+    from baselines.experiments.plotting import plot_curve_panel
 
     other = LearningCurve(np.array([0, 200, 400]), np.array([1.0, 1.0, 1.0]))
     plot_curve_panel({"future (1 seed)": [other]}, "other", figure, description="data sha256 0")
@@ -539,7 +540,7 @@ def test_recipe_1_fingerprints_read_as_todays_and_regroup_merges_their_entries(
 
 @pytest.mark.slow
 def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> None:
-    from baselines.statistics import iqm_interval, probability_of_improvement
+    from baselines.experiments.statistics import iqm_interval, probability_of_improvement
 
     assert iqm_interval([0.0, 0.5, 0.5, 1.0])[0] == pytest.approx(0.5)
     point, low, high = probability_of_improvement([[1.0], [0.9], [1.0]], [[0.1], [0.2], [0.0]])
@@ -550,7 +551,8 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
     board = tmp_path / "board"
     future = _copy(trained, "seed0", tmp_path)
     other = _copy(trained, "seed1", tmp_path)
-    # a future run standing in for a next_future one: both labels changed, as the label check requires
+    # a future run standing in for a next_future one: both labels changed, as the label check requires (the class
+    # under the path runs recorded before baselines/agent/, which add accepts as the same class)
     _edit_config(other, strategy="next_future", strategy_class="baselines.strategies.NextFutureHerReplayBuffer")
     _edit_metrics(other, lambda m: m["config"].update(strategy="next_future"))
     _relink(other)  # the chain starts from the configuration
@@ -571,7 +573,7 @@ def test_comparisons_use_rliable_statistics(trained: Path, tmp_path: Path) -> No
 def test_aggregate_pools_comparisons_of_different_seed_counts(trained: Path, tmp_path: Path) -> None:
     """Comparisons of one preset and backend with other seed counts (three seeds a side at one threshold, one
     at another) are all pooled, each weighing the same, and the README names each with its seed counts."""
-    from baselines.statistics import task_weighted_iqm
+    from baselines.experiments.statistics import task_weighted_iqm
 
     board = tmp_path / "board"
     base = [evidence_from_run(_copy(trained, f"seed{seed}", tmp_path)) for seed in range(3)]
@@ -599,7 +601,7 @@ def test_aggregate_pools_comparisons_of_different_seed_counts(trained: Path, tmp
 PLUGIN = '''
 import numpy as np
 
-from baselines.strategies import FutureHerReplayBuffer, register_strategy
+from baselines.agent.strategies import FutureHerReplayBuffer, register_strategy
 
 
 @register_strategy("final_test")
@@ -725,7 +727,7 @@ def test_reproduce_check_retrains_seeds_and_finds_them_identical_on_this_machine
 
 
 def test_agreement_tells_identical_close_and_parted_runs_apart() -> None:
-    from baselines.agreement import TOLERANCE, agreement
+    from baselines.experiments.agreement import TOLERANCE, agreement
 
     def evaluations(successes: list[float]) -> list[dict]:
         return [
@@ -825,7 +827,7 @@ def test_reproduce_trains_only_the_seeds_asked_for_and_with_the_ray_executor_on_
 
 
 def test_the_figures_legend_counts_one_seed_in_the_singular() -> None:
-    from baselines.plotting import seeds_label
+    from baselines.experiments.plotting import seeds_label
 
     assert [seeds_label(count) for count in (1, 2, 10)] == ["1 seed", "2 seeds", "10 seeds"]
 
@@ -833,7 +835,7 @@ def test_the_figures_legend_counts_one_seed_in_the_singular() -> None:
 def test_the_bootstrap_statistics_equal_rliables_to_the_bit() -> None:
     from rliable import metrics
 
-    from baselines import statistics
+    from baselines.experiments import statistics
 
     generator = np.random.default_rng(0)
     for runs_x, runs_y, tasks in ((3, 3, 1), (6, 3, 1), (5, 4, 3), (10, 10, 2)):
@@ -851,7 +853,7 @@ def test_the_leaderboards_own_records_leave_a_checkout_clean(tmp_path: Path) -> 
     def git(*args: str) -> str:
         return subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True, text=True).stdout
 
-    for path in [*LEADERBOARD_RECORDS, "leaderboard/specs/a.json", "baselines/training.py"]:
+    for path in [*LEADERBOARD_RECORDS, "leaderboard/specs/a.json", "baselines/experiments/training.py"]:
         file = tmp_path / path / "x.json" if "." not in Path(path).name else tmp_path / path
         file.parent.mkdir(parents=True, exist_ok=True)
         file.write_text("before\n")
@@ -866,7 +868,7 @@ def test_the_leaderboards_own_records_leave_a_checkout_clean(tmp_path: Path) -> 
     (tmp_path / "leaderboard" / "specs" / "a.json").write_text("another spec\n")
     assert git_commit(tmp_path) == f"{commit}-dirty"
     git("checkout", "--", "leaderboard/specs")
-    (tmp_path / "baselines" / "training.py").write_text("changed\n")
+    (tmp_path / "baselines" / "experiments" / "training.py").write_text("changed\n")
     assert git_commit(tmp_path) == f"{commit}-dirty"
 
 
@@ -898,13 +900,13 @@ def test_the_readmes_results_table_is_the_leaderboards_summary() -> None:
     match = re.search(r"<!-- BEGIN results-table -->\n(.*?)\n<!-- END results-table -->", text, re.S)
     assert match, "the README lacks the results table markers"
     stale = "README results table is stale: paste `python -m baselines.leaderboard summary` into it"
-    assert match.group(1).strip() == leaderboard.summary_table(root / "leaderboard").strip(), stale
+    assert match.group(1).strip() == summary_table(root / "leaderboard").strip(), stale
 
 
 def _relink_record(record: dict) -> None:
     """Recompute the chain of a metrics or evidence ``record`` after its configuration or evaluations were
     edited, as a forger would."""
-    from baselines.kept_policy import chain_start, link
+    from baselines.experiments.kept_policy import chain_start, link
 
     previous = chain_start(record["config"])
     for evaluation in record["evaluations"]:

@@ -15,7 +15,7 @@ import torch as th
 from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.her import HerReplayBuffer
 
-from baselines.strategies import (
+from baselines.agent.strategies import (
     FutureHerReplayBuffer,
     NextFutureHerReplayBuffer,
     available_strategies,

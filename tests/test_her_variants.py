@@ -17,14 +17,14 @@ from scipy import stats
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from baselines.curriculum import (
+from baselines.agent.curriculum import (
     CurriculumSelection,
     facility_location_objective,
     greedy_selection,
     nearest_neighbour_graph,
 )
-from baselines.prioritisation import CLIP_ENERGY, CONTROL_PERIOD, GRAVITY, trajectory_energy
-from baselines.strategies import get_strategy
+from baselines.agent.prioritisation import CLIP_ENERGY, CONTROL_PERIOD, GRAVITY, trajectory_energy
+from baselines.agent.strategies import get_strategy
 from panda_precision_bench.goals import GoalLayout, yaw_quaternion
 from tests.her_buffers import BUFFER_SIZE, N_ENVS, STEPS_PER_ENV, K, TaggedGoalEnv, relabelled
 

@@ -217,51 +217,60 @@ def test_the_checker_finds_a_cycle_hidden_in_a_function_and_under_type_checking(
     assert layers(graph) == [["pkg", "pkg.b"], ["pkg.a"], ["pkg.c"]]
 
 
-#: The layers of ``baselines``, lowest first (:mod:`baselines`' docstring says what each holds). A module
-#: imports from its own layer, the layers below it and the shared modules only: the agent knows nothing of run
-#: directories, specs or the leaderboard, and the library nothing of the command line.
-BASELINES_LAYERS = {
-    "shared": {"baselines", "baselines.errors", "baselines.commands"},  # commands: the registration helpers
-    "agent": {
-        f"baselines.{name}"
-        for name in (
-            "allocator curriculum envs evaluation hyperparams.tqc learner metrics mixed_precision network_init "
-            "presets prioritisation run_settings sbx_speedups strategies"
-        ).split()
-    },
-    "experiments": {
-        f"baselines.{name}"
-        for name in (
-            "agreement board_lock evidence evidence_checks executors grid kept_policy plotting provenance "
-            "run_spec rundir seed_table statistics study_results training transfer leaderboard.add "
-            "leaderboard.chosen leaderboard.render leaderboard.reproduce leaderboard.specs leaderboard.table "
-            "leaderboard.verify"
-        ).split()
-    },
-    "commands": {
-        f"baselines.{name}"
-        for name in (
-            "commands.evaluate commands.plot commands.train leaderboard leaderboard.__main__ leaderboard.cli "
-            "study sweep"
-        ).split()
-    },
-}
+#: The layers of ``baselines``, lowest first: a module's layer is its folder (``baselines/agent/`` ...;
+#: :mod:`baselines`' docstring says what each holds). A module imports from its own layer, the layers below it
+#: and the shared modules only: the agent knows nothing of run directories, specs or the leaderboard, and the
+#: library nothing of the command line.
+BASELINES_LAYERS = ("agent", "experiments", "commands")
+#: What every layer may import: the package itself (its dependency check, the table of moved modules) and errors.
+SHARED = {"baselines", "baselines.errors"}
+#: Every other module outside the layer folders is an alias of a moved module at its old path: above every layer,
+#: since no module of a layer may import one.
+ALIAS = "alias"
+
+
+def layer_of(module: str) -> str:
+    """``module``'s layer: its folder under ``baselines/``, ``"shared"``, or :data:`ALIAS`."""
+    if module in SHARED:
+        return "shared"
+    folder = module.split(".")[1]
+    return folder if folder in BASELINES_LAYERS else ALIAS
 
 
 def test_the_baselines_layers_point_one_way():
     modules = module_files(ROOT, ["baselines"])
-    layer_of = {module: layer for layer, members in BASELINES_LAYERS.items() for module in members}
-    assert sorted(set(modules) - set(layer_of)) == [], "put the new modules into a layer of BASELINES_LAYERS"
-    assert sorted(set(layer_of) - set(modules)) == [], "BASELINES_LAYERS names modules that do not exist"
-    rank = {layer: n for n, layer in enumerate(BASELINES_LAYERS)}
+    rank = {layer: n for n, layer in enumerate(["shared", *BASELINES_LAYERS, ALIAS])}
     upward = [
-        f"{edge.source} ({layer_of[edge.source]}) imports {edge.target} ({layer_of[edge.target]}) at {edge.line}"
+        f"{edge.source} ({layer_of(edge.source)}) imports {edge.target} ({layer_of(edge.target)}) at {edge.line}"
         for edge in import_edges(modules)
-        if edge.source != edge.target
-        and layer_of[edge.target] != "shared"
-        and rank[layer_of[edge.target]] > rank[layer_of[edge.source]]
+        if rank[layer_of(edge.target)] > rank[layer_of(edge.source)]
     ]
     assert not upward, "\n".join(upward)
+
+
+def test_a_module_outside_the_layer_folders_is_shared_or_a_thin_alias():
+    # an alias holds no code of its own: a docstring, imports, and what makes it the moved module (or runs it)
+    aliases = [module for module in module_files(ROOT, ["baselines"]) if layer_of(module) == ALIAS]
+    assert aliases, "the old paths of moved modules are aliases"
+    for module in aliases:
+        path = module_files(ROOT, ["baselines"])[module]
+        body = ast.parse(path.read_text(encoding="utf-8")).body
+        assert ast.get_docstring(ast.Module(body, [])), f"{path}: say in a docstring why the alias exists"
+        kinds = {type(node).__name__ for node in body[1:]}
+        assert kinds <= {"Import", "ImportFrom", "Assign", "If", "Expr"}, f"{path} holds code: move it to a layer"
+        assert len(body) <= 6, f"{path} is more than an alias"
+
+
+#: The most lines a module of ``baselines`` may have: a longer one holds more than one idea; split it.
+MAX_MODULE_LINES = 400
+
+
+def test_no_module_of_the_baselines_is_over_the_line_limit():
+    lengths = {
+        path: len(path.read_text(encoding="utf-8").splitlines()) for path in (ROOT / "baselines").rglob("*.py")
+    }
+    long = [f"{path.relative_to(ROOT)}: {n} lines" for path, n in sorted(lengths.items()) if n > MAX_MODULE_LINES]
+    assert not long, f"over {MAX_MODULE_LINES} lines: {', '.join(long)}"
 
 
 if __name__ == "__main__":
@@ -273,5 +282,8 @@ if __name__ == "__main__":
         print(f"{package}, lowest floor first:")
         for level, members in enumerate(layers(package_graph)):
             print(f"  {level}: {', '.join(members)}")
-    for layer, members in BASELINES_LAYERS.items():
-        print(f"baselines {layer}: {', '.join(sorted(m.removeprefix('baselines.') for m in members))}")
+    by_layer: dict[str, list[str]] = {}
+    for module in module_files(ROOT, ["baselines"]):
+        by_layer.setdefault(layer_of(module), []).append(module.removeprefix("baselines."))
+    for layer in ["shared", *BASELINES_LAYERS, ALIAS]:
+        print(f"baselines {layer}: {', '.join(sorted(by_layer.get(layer, [])))}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.metrics import (
+from baselines.agent.metrics import (
     LearningCurve,
     final_step_success_rate,
     max_success_rate,

@@ -12,12 +12,12 @@ import pytest
 import torch as th
 from stable_baselines3.common.logger import configure
 
-from baselines import leaderboard, training
-from baselines.commands import train
-from baselines.envs import make_goal_vec_env, task_spec
+from baselines.agent.envs import make_goal_vec_env, task_spec
+from baselines.agent.mixed_precision import use_matmul_dtype
+from baselines.commands import leaderboard, train
 from baselines.errors import UserError
-from baselines.mixed_precision import use_matmul_dtype
-from baselines.rundir import RunDir
+from baselines.experiments import training
+from baselines.experiments.rundir import RunDir
 from tests.conftest import needs_sbx
 
 #: An sb3 run (the torch path: autocast); the sbx path is tested on built models below.
@@ -101,7 +101,7 @@ def test_intercepted_dense_multiplies_bfloat16_operands_into_float32_forward_and
     import jax
     import jax.numpy as jnp
 
-    from baselines.mixed_precision import bfloat16_apply, bfloat16_dense
+    from baselines.agent.mixed_precision import bfloat16_apply, bfloat16_dense
 
     dense = nn.Dense(40)
     x = jax.random.normal(jax.random.key(0), (64, 48))
@@ -191,7 +191,7 @@ def reach_env():
 def test_sbx_bfloat16_gradient_steps_keep_float32_params_and_act_in_float32(reach_env) -> None:
     import jax
 
-    from baselines.mixed_precision import bfloat16_apply
+    from baselines.agent.mixed_precision import bfloat16_apply
 
     model = _tiny_sbx_tqc(reach_env)
     start, before = _train_state(model), _params(model)
@@ -282,5 +282,7 @@ def test_sbx_bfloat16_run_records_its_dtype_and_resumes_with_it(tmp_path: Path) 
     model, _ = training.load_checkpoint(run, env, "cpu")  # resuming applies it again
     env.close()
     classes = type(model).__mro__  # the bfloat16 agent, under the acting speed-up's class (sbx_speedups)
-    assert any(c.__name__ == "TQCBFloat16Matmuls" and c.__module__ == "baselines.mixed_precision" for c in classes)
+    assert any(
+        c.__name__ == "TQCBFloat16Matmuls" and c.__module__ == "baselines.agent.mixed_precision" for c in classes
+    )
     assert any(c.__module__.startswith("sbx.") for c in classes)

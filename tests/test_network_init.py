@@ -7,11 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import learner, training
+from baselines.agent import learner
+from baselines.agent.network_init import torch_style_params, use_network_init
 from baselines.commands import train
 from baselines.errors import UserError
-from baselines.network_init import torch_style_params, use_network_init
-from baselines.rundir import RunConfig
+from baselines.experiments import training
+from baselines.experiments.rundir import RunConfig
 from tests.conftest import needs_sbx
 
 #: A one-env Reach run, as its ``config.json`` records it.

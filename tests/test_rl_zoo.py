@@ -1,4 +1,4 @@
-"""The RL Baselines3 Zoo hyperparameter file ``baselines/hyperparams/tqc.py``."""
+"""The RL Baselines3 Zoo hyperparameter file ``baselines/agent/hyperparams/tqc.py``."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 import baselines
-from baselines.strategies import FutureHerReplayBuffer, NextFutureHerReplayBuffer
+from baselines.agent.strategies import FutureHerReplayBuffer, NextFutureHerReplayBuffer
 
-CONF = Path(baselines.__file__).parent / "hyperparams" / "tqc.py"
+CONF = Path(baselines.__file__).parent / "agent" / "hyperparams" / "tqc.py"
 
 
 def load_conf(monkeypatch: pytest.MonkeyPatch, **environ: str) -> dict:
@@ -78,7 +78,7 @@ def test_rl_zoo_trains_with_the_conf_and_logs_success(tmp_path: Path) -> None:
         episodes = list(csv.DictReader(file))
     assert len(episodes) == 6 and all(row["is_success"] in ("True", "False") for row in episodes)
     config = (run / "PandaReach-v0" / "config.yml").read_text()
-    assert "baselines.strategies.FutureHerReplayBuffer" in config
+    assert "baselines.agent.strategies.FutureHerReplayBuffer" in config
     assert "distance_threshold: 0.02" in (run / "PandaReach-v0" / "args.yml").read_text()
 
 
@@ -95,4 +95,4 @@ def test_rl_zoo_takes_the_paper_preset_by_default(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr[-3000:]
     assert result.stderr.count("tqc.py: preset paper (PPB_PRESET, the default), strategy next_future") == 1
     config = (tmp_path / "tqc" / "PandaReach-v0_1" / "PandaReach-v0" / "config.yml").read_text()
-    assert "baselines.strategies.NextFutureHerReplayBuffer" in config and "- 2048" in config
+    assert "baselines.agent.strategies.NextFutureHerReplayBuffer" in config and "- 2048" in config

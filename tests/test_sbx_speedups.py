@@ -1,4 +1,4 @@
-"""The sbx speed-ups (:mod:`baselines.sbx_speedups`) change nothing a training computes: the same keys, the
+"""The sbx speed-ups (:mod:`baselines.agent.sbx_speedups`) change nothing a training computes: the same keys, the
 same actions, the same parameters after a short training, and saved models that do not name them."""
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from baselines import sbx_speedups
-from baselines.envs import make_goal_vec_env, task_spec
-from baselines.presets import SMALL
-from baselines.strategies import get_strategy
+from baselines.agent import sbx_speedups
+from baselines.agent.envs import make_goal_vec_env, task_spec
+from baselines.agent.presets import SMALL
+from baselines.agent.strategies import get_strategy
 from tests.conftest import needs_sbx
 
 #: A short training: past ``learning_starts`` by a few hundred gradient steps, on small batches.
@@ -119,7 +119,7 @@ def test_saved_model_does_not_name_the_speedups(tmp_path: Path) -> None:
     """A model saved with the speed-ups names neither them nor their class, and loads as a plain sbx TQC."""
     from sbx import TQC
 
-    from baselines.learner import load_policy
+    from baselines.agent.learner import load_policy
 
     model = _model(speedups=True)
     model.save(tmp_path / "model.zip")

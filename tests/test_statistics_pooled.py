@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from baselines import statistics
+from baselines.experiments import statistics
 
 
 def test_with_equal_counts_the_task_weighted_iqm_is_rliables() -> None:

@@ -12,18 +12,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import study
+from baselines.commands import study
 from baselines.errors import UserError
-from baselines.evidence import read_entries
-from baselines.plotting import png_description
-from baselines.statistics import probability_of_improvement
-from baselines.study_results import table_markdown
+from baselines.experiments.evidence import read_entries
+from baselines.experiments.plotting import png_description
+from baselines.experiments.statistics import probability_of_improvement
+from baselines.experiments.study_results import table_markdown
 
 BOARD = Path(__file__).resolve().parents[1] / "leaderboard"
 REACH = {"envs": "PandaReach-v0", "strategies": ["future", "next_future"], "seeds": "0-4", "preset": "small",
          "eval_freq": 1000, "eval_episodes": 20, "backend": "sbx"}  # fmt: skip
 PLUGIN = '''
-from baselines.strategies import FutureHerReplayBuffer, register_strategy
+from baselines.agent.strategies import FutureHerReplayBuffer, register_strategy
 
 
 @register_strategy("final_study")

@@ -16,13 +16,14 @@ from types import SimpleNamespace
 
 import pytest
 
-from baselines import executors, leaderboard, sweep
-from baselines.commands import train
+from baselines.commands import sweep, train
 from baselines.errors import UserError
-from baselines.grid import load_grid
-from baselines.provenance import dynamics
-from baselines.run_spec import FIELDS, RunSpec, run_flags
-from baselines.rundir import RunDir
+from baselines.experiments import executors
+from baselines.experiments.grid import load_grid
+from baselines.experiments.leaderboard import load_spec
+from baselines.experiments.provenance import dynamics
+from baselines.experiments.run_spec import FIELDS, RunSpec, run_flags
+from baselines.experiments.rundir import RunDir
 
 ROOT = Path(__file__).resolve().parents[1]
 #: A grid of two tiny runs: 200 steps (all before learning_starts, so no gradient steps), evaluated every 100.
@@ -32,7 +33,7 @@ TINY += ["--preset", "small", "--timesteps", "200", "--eval-freq", "100", "--eva
 LONGER = ["--timesteps", "1000", "--eval-freq", "200"]
 
 BROKEN_PLUGIN = """
-from baselines.strategies import FutureHerReplayBuffer, register_strategy
+from baselines.agent.strategies import FutureHerReplayBuffer, register_strategy
 
 
 @register_strategy("broken")
@@ -47,7 +48,7 @@ def run_path(out: Path, seed: int, strategy: str = "future") -> Path:
 
 
 def sweep_command(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "baselines.sweep", *TINY, "--out", str(out), *extra]
+    return [sys.executable, "-m", "baselines.commands.sweep", *TINY, "--out", str(out), *extra]
 
 
 def trainings(out: Path) -> list[tuple[int, int]]:
@@ -148,7 +149,7 @@ def test_a_spec_a_grid_row_and_train_flags_give_the_same_run_spec(tmp_path):
     values = {**GRID, "thresholds": 0.02, "timesteps": 400, "eval_freq": 120, "rotation_threshold": None}
     (tmp_path / "specs").mkdir()
     (tmp_path / "specs" / "reach.json").write_text(json.dumps({**values, "matmul_dtype": "bfloat16"}))
-    _, spec = leaderboard.load_spec(tmp_path, "reach")
+    _, spec = load_spec(tmp_path, "reach")
     row = load_grid({**values, "matmul_dtype": "bfloat16"}).runs[1]
     parser = argparse.ArgumentParser()
     train.add_arguments(parser)

@@ -15,10 +15,10 @@ import gymnasium as gym
 import pytest
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
+from baselines.agent.learner import load_policy
 from baselines.commands import train
-from baselines.learner import load_policy
-from baselines.rundir import RunDir
-from baselines.training import checkpoint_step
+from baselines.experiments.rundir import RunDir
+from baselines.experiments.training import checkpoint_step
 from panda_precision_bench.fingerprint import BRIDGE_FILE
 
 

@@ -1,6 +1,6 @@
 """The command-line programs of the baselines: ``ppb train`` (:mod:`.train`), ``ppb eval`` (:mod:`.evaluate`)
-and ``ppb plot`` (:mod:`.plot`); ``ppb sweep`` is :mod:`baselines.sweep`. The library code they run is in
-:mod:`baselines.training`, :mod:`baselines.evaluation` and :mod:`baselines.plotting`.
+and ``ppb plot`` (:mod:`.plot`); ``ppb sweep`` is :mod:`baselines.commands.sweep`. The library code they run is in
+:mod:`baselines.experiments.training`, :mod:`baselines.agent.evaluation` and :mod:`baselines.experiments.plotting`.
 
 Each command module has ``add_arguments(parser)``, ``run(args) -> exit code``, ``main(argv)`` (for
 ``python -m baselines.commands.<module>``) and ``register(subparsers, name)``, which ``ppb`` calls through the

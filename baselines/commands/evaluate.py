@@ -28,7 +28,7 @@ from panda_precision_bench.arguments import positive_float, positive_int, thresh
 from panda_precision_bench.precision import PRESET_DISTANCES
 
 if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
-    from baselines.rundir import RunDir
+    from baselines.experiments.rundir import RunDir
 
 __all__ = ["HELP", "add_arguments", "main", "register", "run"]
 
@@ -73,10 +73,10 @@ def _model(run_dir: RunDir, device: str, trusted: bool) -> tuple[Any, Path]:
     unpickled or executed. A run from before policies were kept has only SB3 model files, which are pickles
     and are loaded (with the run's plugins) only where ``trusted`` (``--trust-model-file``) says the run is
     the user's own."""
-    from baselines.learner import load_policy
-    from baselines.run_settings import recorded_settings
-    from baselines.strategies import load_plugins
-    from baselines.transfer import kept_model
+    from baselines.agent.learner import load_policy
+    from baselines.agent.run_settings import recorded_settings
+    from baselines.agent.strategies import load_plugins
+    from baselines.experiments.transfer import kept_model
 
     config = run_dir.read_config()
     settings = recorded_settings(run_dir.read_config_json())
@@ -104,9 +104,9 @@ def _model(run_dir: RunDir, device: str, trusted: bool) -> tuple[Any, Path]:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from baselines.evaluation import EVAL_SEED_OFFSET, HELD_OUT_SEED_OFFSET, precision_curve
-    from baselines.plotting import plot_precision_curve
-    from baselines.rundir import RunDir, atomic_write_json, atomic_write_text
+    from baselines.agent.evaluation import EVAL_SEED_OFFSET, HELD_OUT_SEED_OFFSET, precision_curve
+    from baselines.experiments.plotting import plot_precision_curve
+    from baselines.experiments.rundir import RunDir, atomic_write_json, atomic_write_text
 
     run_dir = RunDir(args.run_dir)
     config = run_dir.read_config()

@@ -41,8 +41,8 @@ def add_figure_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from baselines.plotting import plot_learning_curves
-    from baselines.rundir import RunDir
+    from baselines.experiments.plotting import plot_learning_curves
+    from baselines.experiments.rundir import RunDir
 
     runs = [RunDir(path) for path in args.run_dirs]
     for run_dir in runs:

@@ -18,15 +18,15 @@ import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from baselines.allocator import MALLOC_CHOICES, apply_malloc
+from baselines.agent.allocator import MALLOC_CHOICES, apply_malloc
+from baselines.agent.run_settings import recorded_settings
 from baselines.commands import add_command, run_standalone
 from baselines.errors import UserError, run_command
-from baselines.run_settings import recorded_settings
-from baselines.run_spec import FIELDS, RunSpec, absolute_plugin, add_run_arguments
+from baselines.experiments.run_spec import FIELDS, RunSpec, absolute_plugin, add_run_arguments
 from panda_precision_bench.arguments import positive_int
 
 if TYPE_CHECKING:  # imported lazily at run time, so that building the parser stays fast
-    from baselines.rundir import RunDir
+    from baselines.experiments.rundir import RunDir
 
 __all__ = ["HELP", "add_arguments", "main", "register", "run"]
 
@@ -61,7 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=MALLOC_CHOICES,
         default="reuse",
         help="reuse (default): keep freed heap memory mapped between gradient steps (glibc; sbx's steps ran "
-        "1.4x faster, same results: baselines/allocator.py); default: glibc's own behaviour",
+        "1.4x faster, same results: baselines/agent/allocator.py); default: glibc's own behaviour",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -87,7 +87,7 @@ def _check_resume_flags(args: argparse.Namespace, run_dir: RunDir) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from baselines.rundir import RunDir
+    from baselines.experiments.rundir import RunDir
 
     run_dir = RunDir(args.out)
     if args.resume:
@@ -101,7 +101,8 @@ def _train(args: argparse.Namespace) -> int:
 
     import torch
 
-    from baselines import learner, training
+    from baselines.agent import learner
+    from baselines.experiments import training
 
     apply_malloc(args.malloc)  # before the model's buffers are allocated
     torch.set_num_threads(args.torch_threads)
@@ -131,7 +132,7 @@ def _train(args: argparse.Namespace) -> int:
 def _interrupted_report(out: str, run_dir: RunDir, step: int | None) -> str:
     """What a Ctrl-C kept and lost, and the command that continues the run (``step``: the step it reached,
     ``None`` if it came outside training)."""
-    from baselines.training import checkpoint_step
+    from baselines.experiments.training import checkpoint_step
 
     if not run_dir.exists():
         return "interrupted before the run was created: nothing was kept"

@@ -1,7 +1,7 @@
-"""``python -m baselines.leaderboard``."""
+"""``python -m baselines.leaderboard``, the leaderboard's command line (:mod:`baselines.commands.leaderboard`)."""
 
 import sys
 
-from baselines.leaderboard.cli import main
+from baselines.commands.leaderboard import main
 
 sys.exit(main())
