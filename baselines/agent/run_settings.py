@@ -36,14 +36,14 @@ __all__ = [
 ]
 
 #: The backend of new runs (``ppb train --backend``), and every backend a run may name. ``sbx``, the faster
-#: (1.8-2x per env step here), since the two were measured to learn alike (5 mm Reach, 3-6 seeds each,
-#: baselines/README.md, Backends); ``sb3`` stays the paper's reference implementation.
+#: per env step (docs/training_speed.md), since the two learn alike (baselines/README.md, Backends); ``sb3``
+#: stays the paper's reference implementation.
 DEFAULT_BACKEND = "sbx"
 BACKENDS = ("sb3", "sbx")
 MATMUL_DTYPES = ("float32", "bfloat16")
 DEFAULT_MATMUL_DTYPE = "float32"
-#: PyTorch's initialisation for every new run: sb3 has no other, and sbx with it learns like sb3 (measured,
-#: baselines/README.md, Backends).
+#: PyTorch's initialisation for every new run: sb3 has no other, and sbx with it learns like sb3
+#: (baselines/README.md, Backends).
 NETWORK_INITS = ("torch", "flax")
 DEFAULT_NETWORK_INIT = "torch"
 SETTINGS = ("backend", "matmul_dtype", "network_init")

@@ -13,7 +13,7 @@ is made cheaper is the work around it, each part computing the same values as sb
   action is sbx's, less the unused optimiser state, so the actions are the same bits. It sets ``policy.key``
   and ``policy.noise_key`` as ``reset_noise`` does, so a checkpoint holds the same keys.
 * **Compiling** (:func:`use_compilation_cache`). A Reach run of the small preset compiles 64 XLA executables
-  (about 12 s of XLA compilation on the 2-core CPU, most of it at the start). JAX's persistent compilation
+  (seconds of XLA compilation, most of it at the start: docs/training_speed.md). JAX's persistent compilation
   cache stores them on disk, so that the second and later runs of a sweep load them instead (about 1 s); a
   loaded executable is the compiled one, serialised, so it computes the same bits. Tracing and lowering to
   MLIR (about 2 s) are not cached. The cache lives in a directory per machine (CPU model and feature flags,

@@ -243,9 +243,9 @@ def run_ray(todo: Sequence[Run], args: argparse.Namespace, out: Path, progress: 
         for run in todo
     ]
     if args.address is None:
-        # Ray runs its workers, and so the trainings, at niceness 15: beside any other job they starve (measured
-        # here beside two trainings: imports 10x slower, a 400-step run 114 s instead of 20). The raylet of the
-        # local instance that ray.init starts reads this; a cluster's raylets keep their own setting.
+        # Ray runs its workers, and so the trainings, at niceness 15: beside any other job on the same cores
+        # they starve. The raylet of the local instance that ray.init starts reads this; a cluster's raylets
+        # keep their own setting.
         os.environ.setdefault("RAY_worker_niceness", "0")
     ray.init(address=args.address, num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False)
     tuner = tune.Tuner(
