@@ -167,10 +167,15 @@ def figure_data(cells: Sequence[Cell]) -> dict[str, dict[str, list[list[float]]]
 
 
 def plot_study(
-    data: dict[str, dict[str, list[list[float]]]], thresholds: Sequence[float], title: str, out: Path
+    data: dict[str, dict[str, list[list[float]]]],
+    thresholds: Sequence[float],
+    budgets: dict[float, int],
+    title: str,
+    out: Path,
 ) -> None:
     """One panel per metric, the study's ``thresholds`` (m) on a log axis with the tightest on the right, IQM
-    with its 95% interval per strategy."""
+    with its 95% interval per strategy. The steps panels mark each threshold's budget (env steps), where a seed
+    that never reached the level is counted: a point there means "not reached"."""
     import matplotlib.pyplot as plt
 
     from baselines.experiments.plotting import data_digest, save_figure
@@ -181,6 +186,17 @@ def plot_study(
         for strategy, points in lines.items():
             x, y, low, high = (np.array(column, dtype=float) for column in zip(*points, strict=True))
             axis.errorbar(x * 1000, y, yerr=[y - low, high - y], marker="o", capsize=3, label=strategy)
+        if panel.startswith("steps"):
+            shown = sorted(budgets)
+            axis.scatter(
+                [t * 1000 for t in shown],
+                [budgets[t] for t in shown],
+                marker="_",
+                s=400,
+                color="grey",
+                zorder=0,
+                label="budget: not reached",
+            )
         axis.set_xscale("log")
         axis.set_xticks(ticks, [f"{t:g}" for t in ticks])
         axis.minorticks_off()
@@ -190,7 +206,7 @@ def plot_study(
         axis.grid(alpha=0.3)
     np.atleast_1d(axes)[0].legend(fontsize="small")
     figure.suptitle(title, fontsize="medium")
-    save_figure(figure, out, data_digest(title, data))
+    save_figure(figure, out, data_digest(title, {**data, "budgets": sorted(budgets.items())}))
 
 
 def write_results(
@@ -198,6 +214,7 @@ def write_results(
 ) -> None:
     """``precision.png``, ``precision.csv`` and ``precision.md`` (the table, then ``absent``) in ``out``."""
     rows = comparison_rows(cells, reference)
-    plot_study(figure_data(cells), thresholds, title, out / "precision.png")
+    budgets = {cell.threshold: cell.budget for cell in cells}
+    plot_study(figure_data(cells), thresholds, budgets, title, out / "precision.png")
     atomic_write_text(out / "precision.csv", csv_text(rows))
     atomic_write_text(out / "precision.md", table_markdown(rows, reference) + absent)
