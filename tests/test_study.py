@@ -128,6 +128,15 @@ def test_too_few_seeds_are_said_in_the_table() -> None:
     assert "| 2mm | 40k | next_future | 3 vs 5 (too few for a claim) |" in table_markdown([row], "future")
 
 
+def test_steps_to_the_level_are_no_comparison_where_no_seed_reached_it() -> None:
+    row = {"threshold_m": 0.002, "budget": 40000, "strategy": "next_future", "seeds": 5, "reference_seeds": 5,
+           "mean_success": 0.2, "reference_mean_success": 0.1, "p_mean": [0.8, 0.5, 1.0],
+           "p_steps": [0.5, 0.5, 0.5], "reached": 0, "reference_reached": 0}  # fmt: skip
+    assert "| 0.80 [0.50, 1.00] | - (none reached it) | 0/5 vs 0/5 |" in table_markdown([row], "future")
+    reached = table_markdown([{**row, "reached": 1, "p_steps": [0.6, 0.5, 0.7]}], "future")
+    assert "| 0.80 [0.50, 1.00] | 0.60 [0.50, 0.70] | 1/5 vs 0/5 |" in reached
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='needs Ray Tune: pip install -e ".[sweep]"')
 def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(

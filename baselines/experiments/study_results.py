@@ -124,10 +124,12 @@ def table_markdown(rows: Sequence[dict[str, Any]], reference: str) -> str:
     for row in rows:
         few = min(row["seeds"], row["reference_seeds"]) < MIN_SEEDS_FOR_A_CLAIM
         seeds = f"{row['seeds']} vs {row['reference_seeds']}" + (" (too few for a claim)" if few else "")
+        # where no seed of either side reached the level, every pair ties at the budget: no comparison
+        steps = _p_text(row["p_steps"]) if row["reached"] or row["reference_reached"] else "- (none reached it)"
         lines.append(
             f"| {threshold_label(row['threshold_m'])} | {budget_label(row['budget'])} | {row['strategy']} "
             f"| {seeds} | {row['mean_success']:.2f} vs {row['reference_mean_success']:.2f} "
-            f"| {_p_text(row['p_mean'])} | {_p_text(row['p_steps'])} "
+            f"| {_p_text(row['p_mean'])} | {steps} "
             f"| {row['reached']}/{row['seeds']} vs {row['reference_reached']}/{row['reference_seeds']} |"
         )
     return "\n".join(lines) + "\n"
