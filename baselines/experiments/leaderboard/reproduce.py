@@ -32,8 +32,7 @@ def _seed_dir(runs_root: Path, name: str, seed: int) -> Path:
 
 def spec_run(spec: RunSpec, path: Path) -> Run:
     """The :class:`~baselines.experiments.executors.Run` that trains ``spec`` in ``path``, with the directory's
-    state;
-    :class:`UserError` if it holds another run (:func:`~baselines.experiments.rundir.run_state`)."""
+    state; :class:`UserError` if it holds another run (:func:`~baselines.experiments.rundir.run_state`)."""
     state, problem = run_state(path, spec)
     if state == "conflict":
         raise UserError(problem)
