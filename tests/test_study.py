@@ -211,13 +211,15 @@ def test_the_committed_transfer_table_evaluates_the_boards_final_policies() -> N
     with (committed / "transfer.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert rows
-    final_policies = {}
-    for path in (BOARD / "evidence").glob("PandaReach-v0_*/seed*.json"):
-        seed = json.loads(path.read_text())
-        config, last = seed["config"], seed["evaluations"][-1]
-        if "policy_sha256" in last:
-            labels = (config["strategy"], config["distance_threshold"], config["seed"])
-            final_policies[last["policy_sha256"]] = labels
+    final_policies = {
+        doc["evaluations"][-1].get("policy_sha256"): (
+            doc["config"]["strategy"],
+            doc["config"]["distance_threshold"],
+            doc["config"]["seed"],
+        )
+        for entry in study.current_entries(BOARD, loaded).values()
+        for doc in entry.seeds
+    }
     for row in rows:
         labels = (row["strategy"], float(row["trained_at_m"]), int(row["seed"]))
         assert final_policies.get(row["policy_sha256"]) == labels, f"transfer row {labels}: not a final policy"
