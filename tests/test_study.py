@@ -137,6 +137,23 @@ def test_steps_to_the_level_are_no_comparison_where_no_seed_reached_it() -> None
     assert "| 0.80 [0.50, 1.00] | 0.60 [0.50, 0.70] | 1/5 vs 0/5 |" in reached
 
 
+def test_a_table_is_pasted_between_its_markers_and_again_over_itself(tmp_path: Path) -> None:
+    loaded = study.load_study({**REACH, "thresholds": [0.02], "timesteps": 20000}, "tiny")
+    out = study.outputs_dir(tmp_path, loaded)
+    out.mkdir(parents=True)
+    (out / "precision.md").write_text("| a |\n|---|\n")
+    readme = tmp_path / "README.md"
+    readme.write_text("top\n<!-- BEGIN study:tiny -->\n<!-- END study:tiny -->\nbottom\n")
+    study.paste_table(readme, loaded, tmp_path)
+    pasted = "top\n<!-- BEGIN study:tiny -->\n| a |\n|---|\n<!-- END study:tiny -->\nbottom\n"
+    assert readme.read_text() == pasted
+    study.paste_table(readme, loaded, tmp_path)
+    assert readme.read_text() == pasted
+    readme.write_text("<!-- END study:tiny -->\n<!-- BEGIN study:tiny -->\n")
+    with pytest.raises(UserError, match="no <!-- BEGIN study:tiny --> ... <!-- END study:tiny --> markers"):
+        study.paste_table(readme, loaded, tmp_path)
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='needs Ray Tune: pip install -e ".[sweep]"')
 def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(
@@ -166,6 +183,18 @@ def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(
     table = (board / "studies" / "tiny" / "precision.md").read_text()
     assert "| 5cm | 1100 | next_future | 1 vs 1 (too few for a claim) |" in table
 
+    # The transfer evaluates each run's final policy at thresholds the study did not train at, loosest first.
+    assert study.main(["transfer", *common, "--at", "0.01,0.05", "--episodes", "4"]) == 0
+    with (board / "studies" / "tiny" / "transfer.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [key for key in rows[0] if key.startswith("success_at")] == ["success_at_0.05", "success_at_0.01"]
+    final = {doc["config"]["strategy"]: doc["evaluations"][-1]["policy_sha256"]
+             for entry in read_entries(board / "evidence")[0] for doc in entry.seeds}  # fmt: skip
+    assert {row["strategy"]: row["policy_sha256"] for row in rows} == final
+    # One set of episodes serves every threshold, so a tighter one can only succeed less often.
+    assert all(float(row["success_at_0.01"]) <= float(row["success_at_0.05"]) for row in rows)
+    assert "| future | 50 mm | 1 | **" in (board / "studies" / "tiny" / "transfer.md").read_text()
+
     with_plugin = [*common, "--strategies", "future,final_study", "--plugin", str(plugin)]
     ray = ["--executor", "ray", "--num-cpus", "2"]
     assert study.main(["precision", *with_plugin, *ray]) == 0
@@ -182,23 +211,24 @@ def test_a_study_trains_what_is_missing_then_a_plugin_on_ray(
     ]
 
 
-def test_the_committed_study_outputs_are_what_the_evidence_gives(tmp_path: Path) -> None:
-    values = json.loads((BOARD / "grids" / "reach_precision.json").read_text())
-    loaded = study.load_study(values, "reach_precision")
+@pytest.mark.parametrize("name", sorted(path.name for path in (BOARD / "studies").iterdir()))
+def test_the_committed_study_outputs_are_what_the_evidence_gives(tmp_path: Path, name: str) -> None:
+    values = json.loads((BOARD / "grids" / f"{name}.json").read_text())
+    loaded = study.load_study(values, name)
     board = tmp_path / "board"
     for part in ("specs", "evidence"):
         shutil.copytree(BOARD / part, board / part)
     out = study.write_outputs(board, loaded, study.study_specs(board, loaded, write=False))
     committed = study.outputs_dir(BOARD, loaded)
-    grid = "leaderboard/grids/reach_precision.json"
+    grid = f"leaderboard/grids/{name}.json"
     stale = f"stale: run `ppb study precision --grid {grid} --outputs-only --readme README.md`"
-    for name in ("precision.md", "precision.csv"):
-        assert (out / name).read_text() == (committed / name).read_text(), stale
+    for part in ("precision.md", "precision.csv"):
+        assert (out / part).read_text() == (committed / part).read_text(), stale
     assert png_description(out / "precision.png") == png_description(committed / "precision.png"), stale
     readme = (BOARD.parent / "README.md").read_text()
-    block = readme.split("<!-- BEGIN study:reach_precision -->\n")[1].split(
-        "\n<!-- END study:reach_precision -->"
-    )[0]
+    begin, end = study.readme_markers(loaded)
+    assert begin in readme, f"the README does not show the {name} study"
+    block = readme.split(begin)[1].split(end)[0]
     assert block.strip() == (committed / "precision.md").read_text().strip(), "the README's study table is stale"
 
 

@@ -11,7 +11,8 @@ figure and the table of :mod:`baselines.experiments.study_results`.
 
 A user's plugin strategy is compared with the committed baselines without retraining them wherever its protocol
 matches: only the plugin's own strategies name the plugin in their specs. ``ppb study transfer`` evaluates the
-study's finished runs at every threshold of the study (:mod:`baselines.experiments.transfer`).
+study's finished runs at every threshold of the study, or at those of ``--at``
+(:mod:`baselines.experiments.transfer`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from baselines.experiments.grid import load_grid, load_grid_file, parse_seeds
 from baselines.experiments.run_spec import RunSpec
 from baselines.experiments.rundir import RunDir, atomic_write_json, atomic_write_text
 from baselines.experiments.study_results import budget_label, cell_of, threshold_label, write_results
+from panda_precision_bench.arguments import positive_int, threshold_list
 
 __all__ = ["Study", "load_study", "main", "missing_seeds", "register", "study_specs", "write_outputs"]
 
@@ -219,23 +221,28 @@ def readme_markers(study: Study, kind: str = "precision") -> tuple[str, str]:
     """The README markers a study's table goes between: ``study:NAME`` for the precision table,
     ``study:NAME:transfer`` for the transfer table."""
     tag = f"study:{study.name}" + ("" if kind == "precision" else f":{kind}")
-    return f"<!-- BEGIN {tag} -->\n", f"\n<!-- END {tag} -->"
+    return f"<!-- BEGIN {tag} -->", f"<!-- END {tag} -->"
 
 
 def paste_table(readme: Path, study: Study, board: Path, kind: str = "precision") -> None:
-    """Replace the text between :func:`readme_markers` in ``readme`` by the study's ``KIND.md`` table."""
+    """Replace the text between :func:`readme_markers` in ``readme`` (nothing, at first) by the study's
+    ``KIND.md`` table, each marker on its own line."""
     begin, end = readme_markers(study, kind)
     text = readme.read_text(encoding="utf-8")
-    if begin not in text or end not in text:
-        raise UserError(f"{readme} has no {begin.strip()} ... {end.strip()} markers to paste the table between")
-    head, rest = text.split(begin, 1)
+    head, _, rest = text.partition(begin)
+    if not rest or end not in rest:
+        raise UserError(f"{readme} has no {begin} ... {end} markers, in that order, to paste the table between")
+    tail = rest.split(end, 1)[1]
     table = (outputs_dir(board, study) / f"{kind}.md").read_text(encoding="utf-8").strip()
-    atomic_write_text(readme, head + begin + table + end + rest.split(end, 1)[1])
+    atomic_write_text(readme, f"{head}{begin}\n{table}\n{end}{tail}")
 
 
-def write_transfer_table(board: Path, study: Study, runs_root: Path, episodes: int) -> Path:
-    """Evaluate the study's finished runs under ``runs_root`` (``reproduce``'s layout) at each of its thresholds
-    into ``transfer.csv`` and ``transfer.md`` in the study's folder; the table's file."""
+def write_transfer_table(
+    board: Path, study: Study, runs_root: Path, episodes: int, at: Sequence[float] | None = None
+) -> Path:
+    """Evaluate the study's finished runs under ``runs_root`` (``reproduce``'s layout) at each threshold of ``at``
+    (m; default: the study's own) into ``transfer.csv`` and ``transfer.md`` in the study's folder; the table's
+    file."""
     from baselines.experiments.transfer import transfer_rows, write_transfer
 
     runs, absent = [], []
@@ -247,7 +254,8 @@ def write_transfer_table(board: Path, study: Study, runs_root: Path, episodes: i
     if absent:
         print(f"note: {len(absent)} runs are not finished and left out, e.g. {absent[0].path}", file=sys.stderr)
     out = outputs_dir(board, study)
-    write_transfer(out, transfer_rows(runs, study.thresholds, episodes), study.thresholds)
+    thresholds = tuple(sorted(at, reverse=True)) if at else study.thresholds
+    write_transfer(out, transfer_rows(runs, thresholds, episodes), thresholds)
     return out / "transfer.md"
 
 
@@ -258,7 +266,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "kind",
         choices=("precision", "transfer"),
         help="precision: train what is missing, add it, write the figure and the table; transfer: evaluate the "
-        "study's finished runs (in --runs-root) at every threshold of the study",
+        "study's finished runs (in --runs-root) at every threshold of the study, or of --at",
     )
     keys = parser.add_argument_group("study (flags override the --grid file's keys)")
     keys.add_argument("--grid", metavar="FILE", help="study grid, e.g. leaderboard/grids/reach_precision.json")
@@ -287,7 +295,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="paste the table between the file's <!-- BEGIN/END study:NAME[:transfer] --> markers",
     )
     parser.add_argument(
-        "--episodes", type=int, default=50, help="transfer: held-out episodes per run (default 50)"
+        "--episodes", type=positive_int, default=50, help="transfer: held-out episodes per run (default 50)"
+    )
+    parser.add_argument(
+        "--at",
+        type=threshold_list,
+        metavar="THRESHOLDS",
+        help="transfer: comma-separated distance thresholds in m to evaluate at (default: the study's)",
     )
     sweep.add_executor_arguments(parser)
 
@@ -323,7 +337,7 @@ def _study(args: argparse.Namespace) -> int:
     study = load_study(values, name)
     board = Path(args.board)
     if args.kind == "transfer":
-        print(f"wrote {write_transfer_table(board, study, Path(args.runs_root), args.episodes)}")
+        print(f"wrote {write_transfer_table(board, study, Path(args.runs_root), args.episodes, args.at)}")
         if args.readme:
             paste_table(Path(args.readme), study, board, "transfer")
     elif args.outputs_only:
