@@ -234,6 +234,50 @@ def test_add_rejects_mixed_runs_repeated_seeds_and_spec_mismatches(
         assert message in capsys.readouterr().err
 
 
+def test_a_rerun_to_the_bit_replaces_its_seed_and_brings_the_policies_an_older_run_did_not_keep(
+    trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    board = tmp_path / "board"
+    first = _copy(trained, "seed0", tmp_path / "first")
+    assert _add(board, "--reruns", str(first.path)) == 2
+    assert "no entry of these runs' configuration" in capsys.readouterr().err
+    assert _add(board, str(first.path), str(_copy(trained, "seed1", tmp_path / "first").path)) == 0
+    (entry_dir,) = (board / "evidence").iterdir()
+    for seed in (0, 1):  # as an older ppb train recorded them: no kept policies, trained on another commit
+        path = entry_dir / f"seed{seed}.json"
+        doc = json.loads(path.read_text())
+        for evaluation in doc["evaluations"]:
+            del evaluation["policy_sha256"], evaluation["chain"]
+        doc["provenance"].update(commit="aaaaaaaaaaaa", created="2026-12-01T00:00:00+00:00")
+        path.write_text(json.dumps(doc))
+    assert leaderboard.main(["--dir", str(board), "render"]) == 0
+    before = _rows(board)
+
+    assert _add(board, "--reruns", str(_copy(trained, "seed0", tmp_path / "rerun").path)) == 0
+    seed0 = json.loads((entry_dir / "seed0.json").read_text())
+    assert all("policy_sha256" in evaluation for evaluation in seed0["evaluations"])
+    assert seed0["provenance"]["rerun_of"] == {"commit": "aaaaaaaaaaaa", "created": "2026-12-01T00:00:00+00:00"}
+    assert check_evidence(seed0, "seed0") == []
+    changed = {name for name, value in _rows(board)[0].items() if before[0][name] != value}
+    assert changed == {"commit", "date"}  # the numbers stay
+    assert leaderboard.main(["--dir", str(board), "verify"]) == 0
+
+    # A run that is not the held seed's very training, or of a seed the entry lacks, replaces nothing.
+    held = json.loads((entry_dir / "seed1.json").read_text())
+    evaluation = held["evaluations"][1]  # one episode's return other than the rerun's, consistently recorded
+    evaluation["outcomes"][0][4] += 0.003
+    evaluation["mean_return"] = sum(outcome[4] for outcome in evaluation["outcomes"]) / 3
+    (entry_dir / "seed1.json").write_text(json.dumps(held))
+    assert _add(board, "--reruns", str(_copy(trained, "seed1", tmp_path / "rerun").path)) == 2
+    assert "seed 1: evaluations[1].outcomes differs from the entry's seed" in capsys.readouterr().err
+    assert _add(board, "--reruns", str(_copy(trained, "seed2", tmp_path / "rerun").path)) == 2
+    assert "seed 2: not in entry" in capsys.readouterr().err
+    assert json.loads((entry_dir / "seed1.json").read_text()) == held
+    assert check_evidence({**seed0, "provenance": {**seed0["provenance"], "rerun_of": "aaaa"}}, "s") == [
+        "s: provenance.rerun_of: expected {commit, created} as strings, got 'aaaa'"
+    ]
+
+
 COMMITTED_SPECS = sorted((Path(__file__).resolve().parents[1] / "leaderboard" / "specs").glob("*.json"))
 
 

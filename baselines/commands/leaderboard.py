@@ -52,7 +52,8 @@ def _reproduce(board: Path, args: argparse.Namespace) -> int:
 
 
 def _add(board: Path, args: argparse.Namespace) -> int:
-    entry = add_runs(board, [RunDir(path) for path in args.run_dirs], args.spec, args.level, args.allow_dirty)
+    runs = [RunDir(path) for path in args.run_dirs]
+    entry = add_runs(board, runs, args.spec, args.level, args.allow_dirty, args.reruns)
     print(f"added to {entry.name}: seeds {' '.join(str(doc['config']['seed']) for doc in entry.seeds)}")
     return _updated(board)
 
@@ -200,6 +201,14 @@ def _add_add_parser(commands: argparse._SubParsersAction) -> None:
     )
     add.add_argument(
         "--allow-dirty", action="store_true", help="accept runs from a dirty or unknown commit (marked as such)"
+    )
+    add.add_argument(
+        "--reruns",
+        action="store_true",
+        help="the runs retrain seeds the entry holds (`reproduce --check` trains such runs): each replaces its "
+        "seed's evidence where every evaluation's episodes and outcomes are the held seed's to the bit, so the "
+        "numbers stay and the seed gains the policies it evaluated (an older ppb train kept none); its first "
+        "training is kept in provenance.rerun_of",
     )
 
 

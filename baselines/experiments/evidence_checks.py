@@ -60,6 +60,8 @@ RESUME_FIELDS = {
     "hardware": dict,
     "device": str,
 }
+#: Fields of ``rerun_of``, which a seed retrained to the bit records of its first training (``add --reruns``).
+RERUN_OF_FIELDS = {"commit": str, "created": str}
 EVALUATION_FIELDS = {
     "timesteps": int,
     "success_rate": (int, float),
@@ -258,6 +260,10 @@ def _check_provenance(
     if max_steps is not None and max_steps <= 0:
         problems.append(f"{where}.max_episode_steps: must be positive")
     _check_resumes(provenance.get("resumes", []), f"{where}.resumes", config, problems)
+    if "rerun_of" in provenance:
+        origin = provenance["rerun_of"]
+        if not isinstance(origin, dict) or not all(is_kind(origin.get(n), k) for n, k in RERUN_OF_FIELDS.items()):
+            problems.append(f"{where}.rerun_of: expected {{commit, created}} as strings, got {origin!r}")
 
 
 def _label_problems(config: RunConfig, provenance: dict[str, Any]) -> list[str]:

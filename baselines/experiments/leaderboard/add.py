@@ -16,6 +16,7 @@ from baselines.experiments.evidence import (
     Entry,
     commit_fields,
     entry_key,
+    entry_name,
     evidence_from_run,
     read_entries,
     write_entry,
@@ -30,7 +31,7 @@ from baselines.experiments.provenance import dynamics
 from baselines.experiments.run_spec import RunSpec
 from baselines.experiments.rundir import RunDir
 
-__all__ = ["add_runs", "validate_runs"]
+__all__ = ["add_runs", "rerun_problems", "validate_runs"]
 
 
 def _reevaluate(run: RunDir, doc: dict[str, Any], device: str) -> list[str]:
@@ -147,8 +148,16 @@ def _mixed_problems(docs: Sequence[tuple[RunDir, dict[str, Any]]]) -> list[str]:
     return problems
 
 
-def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float | None, allow_dirty: bool) -> Entry:
-    """Validate ``runs``, write their evidence (adding to the entry of their configuration), and re-render."""
+def add_runs(
+    board: Path,
+    runs: Sequence[RunDir],
+    spec_name: str,
+    level: float | None,
+    allow_dirty: bool,
+    reruns: bool = False,
+) -> Entry:
+    """Validate ``runs``, write their evidence (adding to the entry of their configuration), and re-render.
+    With ``reruns``, each run retrains a seed the entry has and replaces its evidence (:func:`rerun_problems`)."""
     spec = load_spec(board, spec_name) if spec_name else None
     if level is None:
         level = spec[1].success_level if spec else DEFAULT_LEVEL
@@ -156,7 +165,44 @@ def add_runs(board: Path, runs: Sequence[RunDir], spec_name: str, level: float |
         raise UserError(f"--level must be in (0, 1], got {level}")
     docs = validate_runs(runs, spec, allow_dirty)
     with board_lock(board):
-        return _add_docs(board, docs, spec, level, allow_dirty)
+        return _add_docs(board, docs, spec, level, allow_dirty, reruns)
+
+
+def rerun_problems(held: dict[str, Any], rerun: dict[str, Any]) -> list[str]:
+    """Where the seed file ``rerun`` is not the very training of ``held``: its evaluations must be the held ones
+    (steps, episodes and every episode's outcome, to the bit), so that its kept policies are the policies the held
+    seed evaluated, which an older ``ppb train`` did not keep."""
+    where = f"seed {held['config']['seed']}"
+    if len(rerun["evaluations"]) != len(held["evaluations"]):
+        return [
+            f"{where}: {len(rerun['evaluations'])} evaluations, the entry's seed has {len(held['evaluations'])}"
+        ]
+    for index, (old, new) in enumerate(zip(held["evaluations"], rerun["evaluations"], strict=True)):
+        for name in ("timesteps", "eval_seed", "outcomes"):
+            if old[name] != new[name]:
+                return [
+                    f"{where}: evaluations[{index}].{name} differs from the entry's seed: not the same training"
+                ]
+    return []
+
+
+def _replaced(existing: Entry, docs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``docs``, each a rerun of a seed ``existing`` holds, with that seed's first training recorded in
+    ``provenance.rerun_of``; :class:`UserError` where one is not a seed it holds or not the same training."""
+    held = {doc["config"]["seed"]: doc for doc in existing.seeds}
+    problems = []
+    for doc in docs:
+        seed = doc["config"]["seed"]
+        missing = [f"seed {seed}: not in entry {existing.name}"]
+        problems += rerun_problems(held[seed], doc) if seed in held else missing
+    if problems:
+        raise UserError("not reruns of the entry's seeds:\n  " + "\n  ".join(problems))
+    replaced = []
+    for doc in docs:
+        first = held[doc["config"]["seed"]]["provenance"]
+        origin = first.get("rerun_of", {"commit": first["commit"], "created": first["created"]})
+        replaced.append({**doc, "provenance": {**doc["provenance"], "rerun_of": origin}})
+    return replaced
 
 
 def _add_docs(
@@ -165,17 +211,23 @@ def _add_docs(
     spec: tuple[str, Grid] | None,
     level: float,
     allow_dirty: bool,
+    reruns: bool,
 ) -> Entry:
     entries, problems = read_entries(board / "evidence")
     if problems:
         raise UserError("the existing evidence has problems (fix them first):\n  " + "\n  ".join(problems))
     key = entry_key(docs[0])
     existing = next((entry for entry in entries if entry.key == key), None)
-    if existing is not None:
+    if reruns:
+        if existing is None:
+            raise UserError(f"no entry of these runs' configuration to rerun seeds of ({entry_name(key)})")
+        docs = _replaced(existing, docs)
+    elif existing is not None:
         held = {doc["config"]["seed"] for doc in existing.seeds}
         repeated = sorted(held & {doc["config"]["seed"] for doc in docs})
         if repeated:
-            raise UserError(f"entry {existing.name} already has seeds {repeated}")
+            raise UserError(f"entry {existing.name} already has seeds {repeated} (--reruns to replace them)")
+    if existing is not None:
         if existing.spec != (spec[0] if spec else "") or existing.success_level != level:
             raise UserError(
                 f"entry {existing.name} has spec {existing.spec!r} and level {existing.success_level}; "
