@@ -232,11 +232,12 @@ def test_the_committed_study_outputs_are_what_the_evidence_gives(tmp_path: Path,
     assert block.strip() == (committed / "precision.md").read_text().strip(), "the README's study table is stale"
 
 
-def test_the_committed_transfer_table_evaluates_the_boards_final_policies() -> None:
+@pytest.mark.parametrize("name", sorted(path.parent.name for path in (BOARD / "studies").glob("*/transfer.csv")))
+def test_the_committed_transfer_table_evaluates_the_boards_final_policies(name: str) -> None:
     # The transfer table is computed from local runs, not from the evidence; what ties it to the board is each
     # row's policy digest, which must be the one the same run's last evaluation records.
-    grid = json.loads((BOARD / "grids" / "reach_precision.json").read_text())
-    loaded = study.load_study(grid, "reach_precision")
+    grid = json.loads((BOARD / "grids" / f"{name}.json").read_text())
+    loaded = study.load_study(grid, name)
     committed = study.outputs_dir(BOARD, loaded)
     with (committed / "transfer.csv").open() as handle:
         rows = list(csv.DictReader(handle))
@@ -255,4 +256,5 @@ def test_the_committed_transfer_table_evaluates_the_boards_final_policies() -> N
         assert final_policies.get(row["policy_sha256"]) == labels, f"transfer row {labels}: not a final policy"
     readme = (BOARD.parent / "README.md").read_text()
     begin, end = study.readme_markers(loaded, "transfer")
+    assert begin in readme, f"the README does not show the {name} study's transfer table"
     assert readme.split(begin)[1].split(end)[0].strip() == (committed / "transfer.md").read_text().strip()
