@@ -227,7 +227,10 @@ def test_the_committed_study_outputs_are_what_the_evidence_gives(tmp_path: Path,
     assert png_description(out / "precision.png") == png_description(committed / "precision.png"), stale
     readme = (BOARD.parent / "README.md").read_text()
     begin, end = study.readme_markers(loaded)
-    assert begin in readme, f"the README does not show the {name} study"
+    if begin not in readme:  # a study the README links to rather than shows
+        link = f"](leaderboard/studies/{name}/precision.md)"
+        assert link in readme, f"the README neither shows nor links the {name} study"
+        return
     block = readme.split(begin)[1].split(end)[0]
     assert block.strip() == (committed / "precision.md").read_text().strip(), "the README's study table is stale"
 
