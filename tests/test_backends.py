@@ -107,10 +107,14 @@ def test_sbx_run_records_its_backend_checkpoints_resumes_and_evaluates(sbx_run: 
     with open(checkpoint / "rng.pkl", "rb") as file:
         rng = pickle.load(file)
     env = training._train_env(run.read_config())
-    model, state = training.load_checkpoint(run, env, "cpu")  # the jax key comes back, not the seed's
+    model, state, loaded = training.load_checkpoint(run, env, "cpu")
     env.close()
     assert isinstance(model, TQC) and state["num_timesteps"] == 1500 and model.replay_buffer.pos == 1500
+    learner.set_rng_state(loaded, model)  # as a resumed run does where training starts: the jax keys come back
     assert np.array_equal(np.asarray(model.key), rng["jax_key"])
+    assert all(np.array_equal(np.asarray(a), b) for a, b in zip((model.policy.key, model.policy.noise_key),
+                                                                 rng["jax_policy_keys"], strict=True))  # fmt: skip
+    assert rng["env_resets"] == [{"generator": rng["env_resets"][0]["generator"]}]  # 1500: an episode's start
 
     assert train.main(["--out", str(run.path), "--resume", "--backend", "sb3", "--no-progress"]) == 2
     assert "has backend='sbx', not 'sb3'" in capsys.readouterr().err

@@ -34,7 +34,7 @@ def test_bfloat16_gradient_steps_keep_float32_weights_and_losses(tmp_path: Path,
     assert run.read_config_json()["matmul_dtype"] == "bfloat16"
 
     env = training._train_env(run.read_config())
-    model, _ = training.load_checkpoint(run, env, "cpu")  # resuming applies it again
+    model, _, _ = training.load_checkpoint(run, env, "cpu")  # resuming applies it again
     assert type(model).__name__ == "TQCBFloat16Matmuls"
     seen: dict[str, object] = {}
     critic = model.policy.critic
@@ -279,7 +279,7 @@ def test_sbx_bfloat16_run_records_its_dtype_and_resumes_with_it(tmp_path: Path) 
     config = run.read_config_json()
     assert config["matmul_dtype"] == "bfloat16" and config["backend"] == "sbx"
     env = training._train_env(run.read_config())
-    model, _ = training.load_checkpoint(run, env, "cpu")  # resuming applies it again
+    model, _, _ = training.load_checkpoint(run, env, "cpu")  # resuming applies it again
     env.close()
     classes = type(model).__mro__  # the bfloat16 agent, under the acting speed-up's class (sbx_speedups)
     assert any(

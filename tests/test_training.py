@@ -95,6 +95,15 @@ def test_resume_continues_a_killed_run_without_losing_anything(tmp_path: Path) -
     again = subprocess.run(_train_command(out, "--resume"), capture_output=True, text=True)
     assert again.returncode == 0 and run.read_metrics()["evaluations"] == rows  # a finished run stays as it is
 
+    # Killed at the start of an episode, the resumed run is the uninterrupted run to the bit: the same episodes
+    # (the resets replayed), the same random draws, the same policy at every evaluation.
+    whole = RunDir(tmp_path / "uninterrupted")
+    result = subprocess.run(_train_command(whole.path, *flags), capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert killed_at % 50 == 0  # every eval_freq (200) is an episode boundary (Reach: 50 steps)
+    assert [r["policy_sha256"] for r in rows] == [r["policy_sha256"] for r in whole.read_metrics()["evaluations"]]
+    assert [r["outcomes"] for r in rows] == [r["outcomes"] for r in whole.read_metrics()["evaluations"]]
+
     # The run records the dynamics it trained on, and refuses to be extended on other dynamics.
     config = run.read_config_json()
     assert config["dynamics_fingerprint"] == gym.make("PandaReach-v0").unwrapped.dynamics_fingerprint

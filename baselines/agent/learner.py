@@ -179,6 +179,8 @@ def rng_state(model: TQC) -> dict[str, Any]:
     state = {"numpy": np.random.get_state(), "torch": th.get_rng_state(), "python": random.getstate()}
     if hasattr(model, "key"):  # sbx: the jax PRNG key of the updates, which loading resets to the seed's
         state["jax_key"] = np.asarray(model.key)
+    if hasattr(model.policy, "noise_key"):  # sbx: the keys of the exploring actions, reset by loading as well
+        state["jax_policy_keys"] = (np.asarray(model.policy.key), np.asarray(model.policy.noise_key))
     return state
 
 
@@ -190,3 +192,7 @@ def set_rng_state(state: dict[str, Any], model: TQC) -> None:
         import jax.numpy as jnp
 
         model.key = jnp.asarray(state["jax_key"])
+    if "jax_policy_keys" in state:
+        import jax.numpy as jnp
+
+        model.policy.key, model.policy.noise_key = (jnp.asarray(key) for key in state["jax_policy_keys"])

@@ -29,7 +29,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 from tqdm import tqdm
 
-from baselines.agent.envs import make_goal_vec_env
+from baselines.agent.envs import make_goal_vec_env, replay_resets, reset_records
 from baselines.agent.evaluation import EVAL_SEED_OFFSET, evaluate, make_eval_env
 from baselines.agent.learner import (
     agent_device,
@@ -88,15 +88,19 @@ class _RunCallback(BaseCallback):
         wall_time_s: float,
         progress: bool,
         backend: str,
+        rng: dict[str, Any] | None = None,
     ) -> None:
         super().__init__()
         self.run, self.config, self.eval_env, self.rows = run, config, eval_env, rows
         self.backend = backend
+        self._rng = rng  # a resumed run's checkpointed RNG states
         self._wall_time_before = wall_time_s
         self._progress = progress
         self._bar: tqdm | None = None  # opened when training starts
 
     def _on_training_start(self) -> None:
+        if self._rng is not None:  # here, not on loading: setting up the learner draws from NumPy's generator
+            set_rng_state(self._rng, self.model)
         self._session_start = time.monotonic()
         self._next_eval = self.rows[-1]["timesteps"] + self.config.eval_freq if self.rows else 0
         self._bar = tqdm(
@@ -151,7 +155,8 @@ class _RunCallback(BaseCallback):
             self.model.save_replay_buffer(directory / "replay_buffer.pkl")
 
         state = {"num_timesteps": step, "rows": self.rows, "wall_time_s": self._wall_time()}
-        self.run.write_checkpoint(step, save, state, rng_state(self.model))
+        rng = {**rng_state(self.model), "env_resets": reset_records(self.model.get_env())}
+        self.run.write_checkpoint(step, save, state, rng)
         if complete:
             _save_atomically(self.model, self.run.final_model)
         self.run.write_metrics(self.config, self.rows, complete=complete)
@@ -172,11 +177,12 @@ def _learn(
     wall_time_s: float,
     progress: bool,
     backend: str,
+    rng: dict[str, Any] | None = None,
 ) -> None:
     eval_env = make_eval_env(
         config.env_id, config.eval_episodes, config.distance_threshold, config.rotation_threshold
     )
-    callback = _RunCallback(run, config, eval_env, rows, wall_time_s, progress, backend)
+    callback = _RunCallback(run, config, eval_env, rows, wall_time_s, progress, backend, rng)
     try:
         model.learn(
             total_timesteps=config.timesteps - model.num_timesteps,
@@ -249,8 +255,9 @@ def start(
     _learn(model, run, config, rows=[], wall_time_s=0.0, progress=progress, backend=backend)
 
 
-def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[str, Any]]:
-    """Model (with replay buffer and RNG states restored) and state of the run's latest checkpoint."""
+def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[str, Any], dict[str, Any]]:
+    """Model (with its replay buffer), state and RNG states of the run's latest checkpoint; the RNG states are
+    set where training resumes (:class:`_RunCallback`)."""
     checkpoint = run.latest_checkpoint()
     if checkpoint is None:
         raise UserError(f"{run.path} has no checkpoint to resume from")
@@ -272,8 +279,7 @@ def load_checkpoint(run: RunDir, env: VecEnv, device: str) -> tuple[TQC, dict[st
             f"checkpoint {checkpoint} is inconsistent: model at step {model.num_timesteps}, "
             f"state at step {state['num_timesteps']}"
         )
-    set_rng_state(rng, model)
-    return model, state
+    return model, state, rng
 
 
 def _say(message: str) -> None:
@@ -313,11 +319,15 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
             "resuming would mix two dynamics in one run; start a new run"
         )
     env = _train_env(config)
-    model, state = load_checkpoint(run, env, device)
+    model, state, rng = load_checkpoint(run, env, device)
     if model.num_timesteps > config.timesteps:
         raise UserError(f"the run is already at step {model.num_timesteps}, past --timesteps {config.timesteps}")
     _say(f"resuming from step {model.num_timesteps} of {config.timesteps}")
-    env.seed(config.seed + model.num_timesteps)  # fresh episodes, not the ones the run started with
+    if rng.get("env_resets") is not None:  # the episodes an uninterrupted run plays from here
+        replay_resets(env, rng["env_resets"])
+    else:  # a checkpoint mid-episode, or one of an older ppb train: fresh episodes
+        _say("the checkpoint is not at the start of an episode: the run continues on fresh episodes")
+        env.seed(config.seed + model.num_timesteps)
     extra = {k: v for k, v in config_json.items() if k not in config.to_json()}
     backend = recorded_settings(config_json)["backend"]
     this_resume = {"at_timesteps": model.num_timesteps, "time": utc_now(), **_software_and_machine(model, backend)}
@@ -329,5 +339,5 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
         return config
     run.final_model.unlink(missing_ok=True)  # extending a finished run: its final model is no longer final
     rows = list(state["rows"])
-    _learn(model, run, config, rows, wall_time_s=state["wall_time_s"], progress=progress, backend=backend)
+    _learn(model, run, config, rows, state["wall_time_s"], progress, backend, rng)
     return config
