@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import panda_precision_bench  # noqa: F401  (registers the environments)
@@ -48,6 +49,34 @@ TRAIN = [sys.executable, "-m", "baselines.commands.train"]
 
 def _train_command(out: Path, *extra: str) -> list[str]:
     return [*TRAIN, "--out", str(out), "--no-progress", "--device", "cpu", *extra]
+
+
+def test_a_checkpoints_reset_records_replay_the_episode_an_uninterrupted_run_plays() -> None:
+    from baselines.agent.envs import make_goal_vec_env, replay_resets, reset_records
+
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(60, 1, 3))
+    live = make_goal_vec_env("PandaReach-v0", 1, 0.05, None)
+    live.seed(7)
+    live.reset()
+    assert reset_records(live) == [{"seed": 7}]
+    for action in actions[:50]:  # the 50th step ends the episode, and the env resets itself
+        observation, *_ = live.step(action)
+    records = reset_records(live)
+    assert records is not None and "generator" in records[0]
+    then = [live.step(action)[0] for action in actions[50:]]
+    assert reset_records(live) is None  # mid-episode: nothing a resume could replay
+
+    resumed = make_goal_vec_env("PandaReach-v0", 1, 0.05, None)
+    resumed.seed(123)  # a seed asked for is overridden by the replay
+    replay_resets(resumed, records)
+    again = resumed.reset()
+    assert all(np.array_equal(again[key], observation[key]) for key in observation)
+    assert reset_records(resumed) == records  # a resumed run's next checkpoint can be replayed in turn
+    for action, expected in zip(actions[50:], then, strict=True):
+        stepped = resumed.step(action)[0]
+        assert all(np.array_equal(stepped[key], expected[key]) for key in expected)
+    live.close()
+    resumed.close()
 
 
 @pytest.mark.slow

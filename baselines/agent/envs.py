@@ -67,11 +67,11 @@ class ReplayableResets(gym.Wrapper):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
         if self._replay is not None:  # the reset an uninterrupted run made here, instead of the one asked for
-            record, self._replay = self._replay, None
-            seed = record.get("seed")
+            self.record, self._replay = self._replay, None
+            seed = self.record.get("seed")
             if seed is None:
                 self.env.unwrapped.np_random = np.random.Generator(np.random.PCG64())
-                self.env.unwrapped.np_random.bit_generator.state = record["generator"]
+                self.env.unwrapped.np_random.bit_generator.state = self.record["generator"]
         elif seed is not None:
             self.record = {"seed": seed}
         else:
