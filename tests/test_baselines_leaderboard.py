@@ -769,6 +769,19 @@ def test_reproduce_check_retrains_seeds_and_finds_them_identical_on_this_machine
     assert "has no seed 3 (it has [0])" in capsys.readouterr().err
     assert len(_rows(board)) == 1  # a check adds nothing
 
+    # Evidence of an older ppb train kept no policies: the check says how its identical rerun gives them back.
+    (seed_file,) = (board / "evidence").glob("*/seed0.json")
+    doc = json.loads(seed_file.read_text())
+    for evaluation in doc["evaluations"]:
+        del evaluation["policy_sha256"], evaluation["chain"]
+    seed_file.write_text(json.dumps(doc))
+    assert leaderboard.main(check) == 0
+    hint = re.search(r"`python -m baselines\.leaderboard add (\S+) --spec a --reruns`", capsys.readouterr().out)
+    upgrade = ["--dir", str(board), "add", hint.group(1), "--spec", "a", "--reruns", "--allow-dirty"]
+    assert leaderboard.main(upgrade) == 0  # --allow-dirty: the suite may run in a dirty checkout
+    assert "policy_sha256" in json.loads(seed_file.read_text())["evaluations"][-1]
+    assert leaderboard.main(check) == 0 and "--reruns`" not in capsys.readouterr().out
+
 
 def test_agreement_tells_identical_close_and_parted_runs_apart() -> None:
     from baselines.experiments.agreement import TOLERANCE, agreement

@@ -201,4 +201,14 @@ def _agreement_section(name: str, rows: Sequence[tuple[Entry, dict[str, Any], Ru
     section = (
         f"### `{name}` (committed / rerun)\n\nEntry `{entry.name}`.\n\n{table}\n" + "\n".join(machines) + "\n"
     )
+    upgradable = [
+        str(run.path)
+        for (_, doc, run), found_seed in zip(rows, found, strict=True)
+        if found_seed.bit_identical
+        and found_seed.horizon == doc["config"]["timesteps"]
+        and "policy_sha256" not in doc["evaluations"][-1]
+    ]
+    if upgradable:  # seeds of an older ppb train: their reruns carry the policies they evaluated
+        command = f"python -m baselines.leaderboard add {' '.join(upgradable)} --spec {name} --reruns"
+        section += f"\nIdentical to the bit; the evidence kept no policies: `{command}` adds the reruns'.\n"
     return not any(a.outside() for a in found), section
