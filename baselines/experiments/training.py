@@ -326,7 +326,7 @@ def resume(run: RunDir, timesteps: int | None, device: str, progress: bool) -> R
     if rng.get("env_resets") is not None:  # the episodes an uninterrupted run plays from here
         replay_resets(env, rng["env_resets"])
     else:  # a checkpoint mid-episode, or one of an older ppb train: fresh episodes
-        _say("the checkpoint is not at the start of an episode: the run continues on fresh episodes")
+        _say("the checkpoint holds no episode start to replay: the run continues on fresh episodes")
         env.seed(config.seed + model.num_timesteps)
     extra = {k: v for k, v in config_json.items() if k not in config.to_json()}
     backend = recorded_settings(config_json)["backend"]
