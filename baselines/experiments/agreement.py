@@ -17,7 +17,7 @@ import numpy as np
 
 from baselines.agent.metrics import LearningCurve, steps_to_success
 
-__all__ = ["TOLERANCE", "Agreement", "agreement", "agreement_table", "machine_text"]
+__all__ = ["TOLERANCE", "Agreement", "agreement", "agreement_table", "differing_field", "machine_text"]
 
 #: The largest differences between a rerun on another CPU and the committed seed that still count as a
 #: reproduction: max success rate, steps to the success level (in evaluations), and the mean success rate
@@ -35,10 +35,11 @@ def _curve(evaluations: Sequence[dict[str, Any]]) -> LearningCurve:
     )
 
 
-def _same(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Whether two evaluations agree to the bit: every episode's outcome and return, and the rates."""
-    names = ("timesteps", "success_rate", "final_success_rate", "mean_return", "outcomes")
-    return all(a[name] == b[name] for name in names)
+def differing_field(a: dict[str, Any], b: dict[str, Any]) -> str | None:
+    """The first field in which two evaluations differ (the outcomes, which name each episode, before the rates
+    computed from them); ``None`` where they agree to the bit."""
+    names = ("timesteps", "outcomes", "success_rate", "final_success_rate", "mean_return")
+    return next((name for name in names if a[name] != b[name]), None)
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,7 @@ def agreement(
         raise ValueError(f"seed {seed}: the runs evaluated at different steps")
     identical_until = None
     for x, y in zip(a, b, strict=True):
-        if not _same(x, y):
+        if differing_field(x, y) is not None:
             break
         identical_until = x["timesteps"]
     curves = _curve(a), _curve(b)

@@ -11,6 +11,7 @@ from baselines.agent.evaluation import evaluate, make_eval_env
 from baselines.agent.learner import build_policy
 from baselines.agent.run_settings import recorded_settings
 from baselines.errors import UserError
+from baselines.experiments.agreement import differing_field
 from baselines.experiments.board_lock import board_lock
 from baselines.experiments.evidence import (
     Entry,
@@ -170,19 +171,17 @@ def add_runs(
 
 def rerun_problems(held: dict[str, Any], rerun: dict[str, Any]) -> list[str]:
     """Where the seed file ``rerun`` is not the very training of ``held``: its evaluations must be the held ones
-    (steps, episodes and every episode's outcome, to the bit), so that its kept policies are the policies the held
-    seed evaluated, which an older ``ppb train`` did not keep."""
+    to the bit (:func:`~baselines.experiments.agreement.differing_field`; the outcomes name each episode, so the
+    eval seeds agree too), so that its kept policies are the policies the held seed evaluated, which an older
+    ``ppb train`` did not keep."""
     where = f"seed {held['config']['seed']}"
     if len(rerun["evaluations"]) != len(held["evaluations"]):
         return [
             f"{where}: {len(rerun['evaluations'])} evaluations, the entry's seed has {len(held['evaluations'])}"
         ]
     for index, (old, new) in enumerate(zip(held["evaluations"], rerun["evaluations"], strict=True)):
-        for name in ("timesteps", "eval_seed", "outcomes"):
-            if old[name] != new[name]:
-                return [
-                    f"{where}: evaluations[{index}].{name} differs from the entry's seed: not the same training"
-                ]
+        if (name := differing_field(old, new)) is not None:
+            return [f"{where}: evaluations[{index}].{name} differs from the entry's seed: not the same training"]
     return []
 
 
